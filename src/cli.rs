@@ -90,6 +90,40 @@ enum Command {
         #[arg(long, value_name = "OUT")]
         png: Option<PathBuf>,
     },
+    /// SLAM on recorded logs: build a map from a CARMEN or BreezySLAM log,
+    /// optimise a g2o pose graph (--optimize), or score a trajectory against
+    /// ground-truth relations (--score).
+    Slam {
+        /// The log: CARMEN (.log/.clf, plain or .gz) or BreezySLAM URG-04LX (.dat).
+        #[arg(required_unless_present_any = ["optimize", "score"])]
+        log: Option<PathBuf>,
+        /// The map bundle to write (NAME.yaml + NAME.pgm); with --optimize, the optimised .g2o.
+        #[arg(long, value_name = "OUT")]
+        out: Option<PathBuf>,
+        /// Write `timestamp x y theta` per scan.
+        #[arg(long, value_name = "POSES.txt")]
+        poses: Option<PathBuf>,
+        /// Write a picture of the map and the trajectory.
+        #[arg(long, value_name = "OUT.png")]
+        png: Option<PathBuf>,
+        /// Optimise a 2D g2o pose graph (VERTEX_SE2 / EDGE_SE2).
+        #[arg(long, value_name = "GRAPH.g2o", conflicts_with_all = ["log", "score"])]
+        optimize: Option<PathBuf>,
+        /// Score POSES.txt against a relations file (Kümmerle et al. 2009).
+        #[arg(long, num_args = 2, value_names = ["RELATIONS", "POSES.txt"], conflicts_with_all = ["log", "optimize"])]
+        score: Option<Vec<PathBuf>>,
+        /// Seconds added to POSES.txt timestamps before matching them to the
+        /// relations' (e.g. 976052857.338 for the relative-time Intel log).
+        #[arg(
+            long,
+            value_name = "S",
+            default_value_t = 0.0,
+            allow_hyphen_values = true
+        )]
+        time_offset: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Inspect map bundles.
     Map {
         #[command(subcommand)]
@@ -231,6 +265,34 @@ pub fn main() -> ExitCode {
                     json,
                 },
         } => crate::cmd::coverage::run(&map, spacing, zone.as_deref(), png.as_deref(), json),
+        Command::Slam {
+            log,
+            out,
+            poses,
+            png,
+            optimize,
+            score,
+            time_offset,
+            json,
+        } => match (log, optimize, score) {
+            (_, Some(graph), _) => crate::cmd::graph::run_optimize(&graph, out.as_deref(), json),
+            (_, _, Some(files)) => {
+                crate::cmd::graph::run_score(&files[0], &files[1], time_offset, json)
+            }
+            (Some(log), None, None) => crate::cmd::slam::run_log(crate::cmd::slam::SlamArgs {
+                log,
+                out,
+                poses,
+                png,
+                json,
+            }),
+            (None, None, None) => {
+                eprintln!(
+                    "error: `rover slam` needs LOG, --optimize GRAPH or --score RELATIONS POSES"
+                );
+                Outcome::IoError
+            }
+        },
         Command::Exec {
             mission,
             sim,

@@ -18,6 +18,7 @@ pub mod plan;
 pub mod profile;
 pub mod robot;
 pub mod sim;
+pub mod slam;
 pub mod source;
 pub mod units;
 pub mod world;

@@ -2,7 +2,9 @@
 //! the algorithms, and prints. `cli.rs` parses arguments and dispatches here.
 
 pub mod coverage;
+pub mod graph;
 pub mod picture;
 pub mod plan;
 pub mod scen;
 pub mod skeleton;
+pub mod slam;

@@ -1,0 +1,2 @@
+//! Not written yet: replaced by the module's owner.
+fn main() {}
