@@ -71,6 +71,30 @@ impl Zone {
         inside
     }
 
+    /// Distance from a point to the polygon's boundary, metres.
+    pub fn boundary_distance_m(&self, x: f64, y: f64) -> f64 {
+        let pts = &self.polygon_m;
+        let n = pts.len();
+        (0..n)
+            .map(|i| {
+                let ([x0, y0], [x1, y1]) = (pts[i], pts[(i + 1) % n]);
+                let (dx, dy) = (x1 - x0, y1 - y0);
+                let len2 = dx * dx + dy * dy;
+                let t = if len2 > 0.0 {
+                    (((x - x0) * dx + (y - y0) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                ((x - x0 - t * dx).powi(2) + (y - y0 - t * dy).powi(2)).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether a disc of `radius_m` around the point touches the zone.
+    pub fn touches_disc(&self, x: f64, y: f64, radius_m: f64) -> bool {
+        self.contains(x, y) || self.boundary_distance_m(x, y) <= radius_m
+    }
+
     /// Shoelace area, m².
     pub fn area_m2(&self) -> f64 {
         let pts = &self.polygon_m;

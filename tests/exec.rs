@@ -231,3 +231,60 @@ fn exec_without_a_world_is_a_clear_usage_error() {
     let r = rover(&["exec", "tests/bad/unknown-place.mis"]);
     assert_eq!(r.code, 1, "an invalid mission is not run");
 }
+
+#[test]
+fn hall_sweep_drives_the_lanes_over_the_whole_hall() {
+    let (r, rep, dir) = exec("missions/hall-sweep.mis", "sweep");
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(rep["outcome"], "succeeded");
+    // Only the cable tray, below the lidar's scan plane, may be bumped into.
+    assert!(rep["collisions"].as_u64().unwrap() <= 4, "{rep}");
+    let log = rep["log"].as_array().unwrap();
+    assert!(
+        log.iter().any(|l| l
+            .as_str()
+            .unwrap()
+            .contains("detection is not available yet")),
+        "{log:?}"
+    );
+    // Where the robot truly went: every hall floor point the robot fits at
+    // (0.3 m from walls) lies within the swath (half the 1.5 m spacing, plus
+    // slack) of some true pose.
+    let trace = std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
+    let poses: Vec<(f64, f64)> = trace
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|e| e["event"] == "pose")
+        .map(|e| {
+            (
+                e["true"]["x_m"].as_f64().unwrap(),
+                e["true"]["y_m"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let map = rover::map::Map::load(Path::new("maps/plant.yaml")).unwrap();
+    let places = rover::places::Places::load(Path::new("maps/plant.places.yaml")).unwrap();
+    let g = &map.grid;
+    let to_wall = rover::plan::distance_transform(g.width, g.height, |x, y| !g.is_free(x, y));
+    let (mut floor, mut swept) = (0, 0);
+    for cy in 0..g.height {
+        for cx in 0..g.width {
+            let (x, y) = g.cell_to_world(cx, cy);
+            let in_hall = (0.0..10.0).contains(&x) && (0.0..6.0).contains(&y);
+            let kept_out = places.keepout.values().any(|z| z.touches_disc(x, y, 0.3));
+            if !in_hall || kept_out || to_wall[cy * g.width + cx] * g.resolution_m < 0.3 {
+                continue;
+            }
+            floor += 1;
+            if poses
+                .iter()
+                .any(|p| (p.0 - x).powi(2) + (p.1 - y).powi(2) < 0.85f64.powi(2))
+            {
+                swept += 1;
+            }
+        }
+    }
+    let share = swept as f64 / floor as f64;
+    println!("hall sweep: {:.1} % of the hall floor swept", 100.0 * share);
+    assert!(share > 0.95, "swept {share}");
+}

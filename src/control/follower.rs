@@ -71,6 +71,14 @@ pub struct FollowerParams {
     /// which the wheel PIDs overshoot. 1.5 rad/s keeps each wheel near
     /// 0.8 km/h in a spin, above the 0.5 km/h where they struggle.
     pub max_turn_rate_rad_s: f64,
+    /// The speed of the faster wheel at a sharp corner (a turn of more than
+    /// `corner_angle_deg` in the path); it approaches the corner slowing
+    /// with the LQR's along gain, as it does toward the end. Not in the
+    /// seed: at the top speed the robot overshoots a lane end by ~7 cm, too
+    /// much beside a machine with the 10 cm clearance margin.
+    pub corner_speed_mps: f64,
+    /// What counts as a sharp corner. Not in the seed.
+    pub corner_angle_deg: f64,
     /// The control period the gain is first computed for. Not in the seed:
     /// rover's 50 Hz. `update` recomputes the gain when its dt differs.
     pub nominal_period_s: f64,
@@ -90,6 +98,8 @@ impl Default for FollowerParams {
             resample_spacing_m: 0.025,
             nominal_period_s: 0.02,
             max_turn_rate_rad_s: 1.5,
+            corner_speed_mps: 0.2,
+            corner_angle_deg: 45.0,
         }
     }
 }
@@ -141,6 +151,12 @@ impl FollowerParams {
         if !positive(self.resample_spacing_m) {
             return Err(FollowerError::BadParameter("resample_spacing_m"));
         }
+        if !positive(self.corner_speed_mps) {
+            return Err(FollowerError::BadParameter("corner_speed_mps"));
+        }
+        if !(self.corner_angle_deg.is_finite() && self.corner_angle_deg >= 0.0) {
+            return Err(FollowerError::BadParameter("corner_angle_deg"));
+        }
         if !positive(self.nominal_period_s) {
             return Err(FollowerError::BadParameter("nominal_period_s"));
         }
@@ -186,6 +202,9 @@ pub struct PathFollower {
     origin: Vec<usize>,
     /// For each resampled point, the path length from it to the end.
     to_end_m: Vec<f64>,
+    /// For each resampled point, the path length from it to the next sharp
+    /// corner (infinite when none is left).
+    to_corner_m: Vec<f64>,
     params: FollowerParams,
     target: usize,
     done: bool,
@@ -213,12 +232,30 @@ impl PathFollower {
         for i in (0..points.len().saturating_sub(1)).rev() {
             to_end_m[i] = to_end_m[i + 1] + distance(points[i], points[i + 1]);
         }
+        let sharp = params.corner_angle_deg.to_radians();
+        let mut to_corner_m = vec![f64::INFINITY; points.len()];
+        for i in (0..points.len().saturating_sub(1)).rev() {
+            let turn = if i > 0 {
+                let (a, b, c) = (points[i - 1], points[i], points[i + 1]);
+                let h0 = (b.1 - a.1).atan2(b.0 - a.0);
+                let h1 = (c.1 - b.1).atan2(c.0 - b.0);
+                wrap_angle_rad(h1 - h0).abs()
+            } else {
+                0.0
+            };
+            to_corner_m[i] = if turn > sharp {
+                0.0
+            } else {
+                to_corner_m[i + 1] + distance(points[i], points[i + 1])
+            };
+        }
         Ok(PathFollower {
             done: path.is_empty(),
             path,
             points,
             origin,
             to_end_m,
+            to_corner_m,
             params,
             target: 0,
             gain,
@@ -308,10 +345,12 @@ impl PathFollower {
         let half_base = self.params.wheel_base_m / 2.0;
         let fastest_wheel = v + omega.abs() * half_base;
         let remaining_m = distance(position, target) + self.to_end_m[self.target];
+        let to_corner_m = distance(position, target) + self.to_corner_m[self.target];
         let wheel_limit = self
             .params
             .max_wheel_speed_mps
-            .min(self.gain[(0, 0)] * remaining_m);
+            .min(self.gain[(0, 0)] * remaining_m)
+            .min(self.params.corner_speed_mps + self.gain[(0, 0)] * to_corner_m);
         if fastest_wheel <= f64::EPSILON {
             return self.stop(cross_track);
         }

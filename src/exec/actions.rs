@@ -13,7 +13,7 @@ use crate::plan::{Footprint, densify, grid_astar, shortcut, smooth};
 use crate::robot::BlePoll;
 
 /// Path points handed to the follower, at most this far apart.
-const PATH_STEP_M: f64 = 0.1;
+pub(super) const PATH_STEP_M: f64 = 0.1;
 /// A goto that makes no progress for this long has failed. Not in the seed.
 const STUCK_AFTER_S: f64 = 20.0;
 /// Bumper contacts a goto survives (each one backs off and re-plans). Not in the seed.
@@ -390,7 +390,10 @@ impl<'a> Action<Ctx<'a>> for Goto {
     }
 }
 
-fn nearest_free(t: &crate::plan::Traversability, c: (usize, usize)) -> Option<(usize, usize)> {
+pub(super) fn nearest_free(
+    t: &crate::plan::Traversability,
+    c: (usize, usize),
+) -> Option<(usize, usize)> {
     if t.is_free(c.0, c.1) {
         return Some(c);
     }
@@ -407,7 +410,7 @@ fn nearest_free(t: &crate::plan::Traversability, c: (usize, usize)) -> Option<(u
     None
 }
 
-fn path_length(p: &[(f64, f64)]) -> f64 {
+pub(super) fn path_length(p: &[(f64, f64)]) -> f64 {
     p.windows(2)
         .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
         .sum()

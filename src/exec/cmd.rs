@@ -334,6 +334,9 @@ fn summary(r: &Report, dir: &Path) -> String {
     for reading in &r.readings {
         let _ = writeln!(out, "  read  {}", reading_line(reading));
     }
+    for line in &r.log {
+        let _ = writeln!(out, "  log   {line}");
+    }
     let _ = writeln!(out, "  run   {}", dir.display());
     if r.outcome == RunOutcome::Interrupted {
         let _ = writeln!(out, "  resume with: rover exec --resume {}", dir.display());

@@ -132,10 +132,9 @@ impl Lowerer {
                 action: "localize",
                 needs: "the particle filter (the localization issue)",
             }),
-            Action::Sweep { .. } => Node::action(NotAvailable {
-                action: "sweep",
-                needs: "the coverage planner and the sensor detector (the planning and vision issues)",
-            }),
+            Action::Sweep { spacing_m, zone } => {
+                Node::action(super::sweep::Sweep::new(*spacing_m, zone.clone()))
+            }
             Action::Detect { .. } => Node::action(NotAvailable {
                 action: "detect",
                 needs: "the camera sensor detector (the vision issue)",

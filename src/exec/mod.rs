@@ -14,3 +14,4 @@ pub mod context;
 pub mod lower;
 pub mod record;
 pub mod run;
+pub mod sweep;

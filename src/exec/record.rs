@@ -68,6 +68,8 @@ pub struct Report {
     /// where there is ground truth.
     pub max_position_error_m: Option<f64>,
     pub readings: Vec<Reading>,
+    /// The mission's `log` lines and what actions report (a sweep's summary).
+    pub log: Vec<String>,
     pub collisions: u32,
     pub resumed_from: Option<String>,
 }

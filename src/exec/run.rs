@@ -252,6 +252,7 @@ pub fn run(
         max_cross_track_error_m: ctx.max_cross_track_error_m,
         max_position_error_m,
         readings: ctx.readings.clone(),
+        log: ctx.logs.clone(),
         collisions: collisions_before + ctx.robot.collisions(),
         resumed_from: resume.map(|r| r.from.clone()),
     };

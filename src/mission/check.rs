@@ -613,6 +613,21 @@ impl Checker<'_> {
             );
             return false;
         }
+        let r = self.robot.footprint_radius_m;
+        if let Some((zone, _)) = b
+            .places
+            .keepout
+            .iter()
+            .find(|(_, z)| z.boundary_distance_m(x, y) <= r)
+        {
+            let zone = zone.clone();
+            self.error(
+                span,
+                format!("{what} ({x:.2}, {y:.2}) is closer than {r} m to keepout zone `{zone}`: the robot's body would enter it"),
+                "move it further from the zone",
+            );
+            return false;
+        }
         if !grid.is_free(cx, cy) {
             let kind = if grid.is_unknown(cx, cy) {
                 "unknown space"
@@ -1110,11 +1125,12 @@ impl Checker<'_> {
 /// Where a robot of `radius_m` may put its centre on `map`: inflated, keepout removed.
 pub fn traversability(map: &Map, places: &Places, radius_m: f64) -> Traversability {
     let mut t = Footprint { radius_m }.inflate(&map.grid);
+    // Keepout is inflated like walls: no part of the body may enter it.
     for zone in places.keepout.values() {
         for cy in 0..map.grid.height {
             for cx in 0..map.grid.width {
                 let (x, y) = map.grid.cell_to_world(cx, cy);
-                if zone.contains(x, y) {
+                if zone.touches_disc(x, y, radius_m) {
                     t.block(cx, cy);
                 }
             }

@@ -312,38 +312,60 @@ impl Estimator<'_> {
         }
     }
 
-    fn sweep(&self, spacing_m: f64, zone: Option<&str>) -> (Cost, Option<String>) {
+    /// The coverage path `sweep` drives (the same planner and margin as the
+    /// executor), plus the time its turns take on the spot.
+    fn sweep(&mut self, spacing_m: f64, zone: Option<&str>) -> (Cost, Option<String>) {
         let Some(b) = &self.checked.bundle else {
             return (Cost::default(), Some("no estimate without a map".into()));
         };
-        let g = &b.map.grid;
         let zone = zone.and_then(|z| b.places.zones.get(z));
-        let cell_area = g.resolution_m * g.resolution_m;
-        let mut area = 0.0;
-        for cy in 0..g.height {
-            for cx in 0..g.width {
-                let i = cy * g.width + cx;
-                if !b.traversable.is_free(cx, cy) || (b.start.is_some() && !b.reachable[i]) {
-                    continue;
-                }
-                let (x, y) = g.cell_to_world(cx, cy);
-                if zone.is_none_or(|z| z.contains(x, y)) {
-                    area += cell_area;
-                }
-            }
+        let params = crate::plan::coverage::CoverageParams {
+            start_m: Some((self.x, self.y)),
+            ..crate::plan::coverage::CoverageParams::new(spacing_m)
+        };
+        let traversable = &b.planner().traversable;
+        let coverage =
+            match crate::plan::coverage::plan_coverage(&b.map.grid, traversable, zone, &params) {
+                Ok(c) => c,
+                Err(e) => return (Cost::default(), Some(format!("no sweep path: {e}"))),
+            };
+        let p = &coverage.points_m;
+        let turns: Vec<f64> = p
+            .windows(3)
+            .map(|w| {
+                let h0 = (w[1].1 - w[0].1).atan2(w[1].0 - w[0].0);
+                let h1 = (w[2].1 - w[1].1).atan2(w[2].0 - w[1].0);
+                crate::localize::odometry::wrap_angle(h1 - h0).abs()
+            })
+            .collect();
+        let turn_rad: f64 = turns.iter().sum();
+        let corners = turns.iter().filter(|&&t| t > SHARP_CORNER_RAD).count();
+        if let Some(&(x, y)) = p.last() {
+            (self.x, self.y) = (x, y);
         }
-        let lanes = (area.sqrt() / spacing_m).ceil();
-        let d = area / spacing_m;
-        let turns = lanes * std::f64::consts::PI / self.turn_rate_rad_s;
+        let d = coverage.length_m;
         (
             Cost {
                 distance_m: d,
-                duration_s: d / self.speed_mps + turns,
+                duration_s: d / self.speed_mps
+                    + turn_rad / self.turn_rate_rad_s
+                    + corners as f64 * SHARP_CORNER_S,
             },
-            Some("rough: free area / spacing".into()),
+            Some(format!(
+                "{:.0} % of the floor",
+                100.0 * coverage.area.region_fraction()
+            )),
         )
     }
 }
+
+/// The follower slows into every turn sharper than this (its default
+/// `corner_angle_deg`).
+const SHARP_CORNER_RAD: f64 = std::f64::consts::FRAC_PI_4;
+/// What slowing into and out of a sharp corner costs: measured, not derived
+/// (`missions/hall-sweep.mis` in the simulator: 46 corners took ~120 s more
+/// than distance and turn time say).
+const SHARP_CORNER_S: f64 = 2.5;
 
 fn add(a: Cost, b: Cost) -> Cost {
     Cost {

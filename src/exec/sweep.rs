@@ -1,0 +1,377 @@
+//! `sweep`: drive the coverage path (boustrophedon cells, lawn-mower lanes)
+//! of the map or a zone. Obstacles the map lacks (lidar, bumper) make the
+//! sweep skip the blocked stretch and rejoin the lanes past it; what was
+//! skipped is reported, not hidden.
+//!
+//! Sensor detection along the way needs the camera detector (the vision
+//! issue): until it exists, a sweep only drives, and says so in the run log.
+
+use super::actions::{PATH_STEP_M, nearest_free, path_length};
+use super::context::ExecContext;
+use crate::bt::{Action, Status};
+use crate::control::follower::{FollowerParams, PathFollower, cross_track_error_m};
+use crate::plan::coverage::{CoverageParams, plan_coverage};
+use crate::plan::{Footprint, Traversability, densify, grid_astar, shortcut};
+
+/// No progress along the lanes for this long: skip ahead. Not in the seed.
+const STUCK_AFTER_S: f64 = 20.0;
+/// Bumper contacts a sweep survives before it gives up. Not in the seed.
+const MAX_BUMPS: u32 = 10;
+/// Same as goto's: the obstacle a contact leaves, and the back-off time.
+const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
+const BACK_OFF_S: f64 = 1.5;
+/// When the lanes ahead are blocked, rejoin them at least this far on. Not in the seed.
+const SKIP_M: f64 = 0.5;
+
+type Ctx<'a> = ExecContext<'a>;
+
+pub struct Sweep {
+    pub spacing_m: f64,
+    pub zone: Option<String>,
+    /// The lanes and transits, densified to `PATH_STEP_M`, map frame.
+    route: Vec<(f64, f64)>,
+    /// Route points inside obstacles the map does not show.
+    blocked: Vec<bool>,
+    /// The route index the current leg rejoins the lanes at.
+    rejoin: usize,
+    /// Route points driven past, and the furthest one reached.
+    reached: usize,
+    skipped_m: f64,
+    state: State,
+    bumps: u32,
+    reason: Option<String>,
+}
+
+enum State {
+    Idle,
+    BackingOff {
+        until_s: f64,
+    },
+    Following {
+        follower: Box<PathFollower>,
+        /// Points of the follower's path before the route's `rejoin` point.
+        approach_len: usize,
+        /// The route index the leg ends before: the next blocked point.
+        leg_end: usize,
+        progress_at_s: f64,
+    },
+}
+
+impl Sweep {
+    pub fn new(spacing_m: f64, zone: Option<String>) -> Sweep {
+        Sweep {
+            spacing_m,
+            zone,
+            route: Vec::new(),
+            blocked: Vec::new(),
+            rejoin: 0,
+            reached: 0,
+            skipped_m: 0.0,
+            state: State::Idle,
+            bumps: 0,
+            reason: None,
+        }
+    }
+
+    fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
+        ctx.stop();
+        self.state = State::Idle;
+        self.reason = Some(reason);
+        Status::Failure
+    }
+
+    /// The map with the footprint and clearance margin, plus what the lidar
+    /// and bumper found.
+    fn traversable(ctx: &Ctx) -> Traversability {
+        let mut t = ctx.bundle.planner().traversable.clone();
+        ctx.obstacles.apply(
+            &mut t,
+            Footprint {
+                radius_m: ctx.profile.footprint_radius_m
+                    + crate::mission::check::CLEARANCE_MARGIN_M,
+            },
+        );
+        t
+    }
+
+    fn plan_route(&mut self, ctx: &mut Ctx) -> Result<(), String> {
+        let grid = &ctx.bundle.map.grid;
+        let zone = match &self.zone {
+            Some(name) => Some(
+                ctx.bundle
+                    .places
+                    .zones
+                    .get(name)
+                    .ok_or_else(|| format!("zone `{name}` is not in the places file"))?,
+            ),
+            None => None,
+        };
+        let here = ctx.pose();
+        let params = CoverageParams {
+            start_m: Some((here.x_m, here.y_m)),
+            ..CoverageParams::new(self.spacing_m)
+        };
+        let coverage = plan_coverage(grid, &ctx.bundle.planner().traversable, zone, &params)
+            .map_err(|e| format!("no sweep path: {e}"))?;
+        self.route = densify(&coverage.points_m, PATH_STEP_M);
+        self.blocked = vec![false; self.route.len()];
+        self.rejoin = 0;
+        self.reached = 0;
+        self.skipped_m = 0.0;
+        let t = ctx.robot.now_s();
+        ctx.run.trace(&serde_json::json!({
+            "t": t, "event": "sweep_plan", "length_m": coverage.length_m,
+            "area_covered_fraction": coverage.area.region_fraction(),
+            "wall_seen_driving_fraction": coverage.walls.driving_of_visible(),
+        }));
+        Ok(())
+    }
+
+    /// Which route points lie in obstacles the map does not show.
+    fn mark_blocked(&mut self, ctx: &Ctx, t: &Traversability) {
+        let grid = &ctx.bundle.map.grid;
+        let base = &ctx.bundle.planner().traversable;
+        for (b, &(x, y)) in self.blocked.iter_mut().zip(&self.route) {
+            *b = grid
+                .world_to_cell(x, y)
+                .is_some_and(|(cx, cy)| !t.is_free(cx, cy) && base.is_free(cx, cy));
+        }
+    }
+
+    /// Start a leg: from here to the first unblocked route point at or past
+    /// `rejoin` that grid A* reaches, then along the route up to the next
+    /// blocked point.
+    fn start_leg(&mut self, ctx: &mut Ctx) -> Status {
+        let grid = &ctx.bundle.map.grid;
+        let here = ctx.pose();
+        let t = Self::traversable(ctx);
+        ctx.obstacles_changed = false;
+        self.mark_blocked(ctx, &t);
+        let Some(from) = grid
+            .world_to_cell(here.x_m, here.y_m)
+            .and_then(|c| nearest_free(&t, c))
+        else {
+            return self.fail(
+                ctx,
+                format!(
+                    "the robot ({:.2}, {:.2}) is boxed in: no free cell near it",
+                    here.x_m, here.y_m
+                ),
+            );
+        };
+        let skip_points = (SKIP_M / PATH_STEP_M).ceil() as usize;
+        let mut i = self.rejoin;
+        let approach = loop {
+            while i < self.route.len() && self.blocked[i] {
+                i += 1;
+            }
+            if i >= self.route.len() {
+                self.skipped_m += path_length(&self.route[self.rejoin.min(i)..]);
+                return self.finish(ctx);
+            }
+            let (x, y) = self.route[i];
+            let reachable = grid
+                .world_to_cell(x, y)
+                .filter(|&(cx, cy)| t.is_free(cx, cy))
+                .and_then(|to| grid_astar(&t, from, to));
+            if let Some(p) = reachable {
+                let turns: Vec<(f64, f64)> = shortcut(&t, &p.cells)
+                    .iter()
+                    .map(|&(cx, cy)| grid.cell_to_world(cx, cy))
+                    .collect();
+                break turns;
+            }
+            i += skip_points;
+        };
+        if i > self.rejoin {
+            self.skipped_m += path_length(&self.route[self.rejoin..=i]);
+        }
+        self.rejoin = i;
+        let leg_end = (i..self.route.len())
+            .find(|&k| self.blocked[k])
+            .unwrap_or(self.route.len());
+        let mut path = densify(&approach, PATH_STEP_M);
+        if let Some(first) = path.first_mut() {
+            *first = (here.x_m, here.y_m);
+        }
+        path.pop(); // the rejoin point itself comes with the route
+        let approach_len = path.len();
+        path.extend_from_slice(&self.route[i..leg_end]);
+        if path.len() < 2 {
+            // Nothing to drive on this run of free points: go past it.
+            self.rejoin = leg_end;
+            return self.start_leg(ctx);
+        }
+        let params = FollowerParams {
+            max_wheel_speed_mps: ctx.speed_limit_mps.min(ctx.profile.max_speed_mps()),
+            wheel_base_m: ctx.profile.wheel_base_m,
+            waypoint_threshold_m: ctx.profile.control.waypoint_threshold_m,
+            nominal_period_s: ctx.control_dt_s,
+            ..FollowerParams::default()
+        };
+        match PathFollower::new(path, params) {
+            Ok(f) => {
+                self.state = State::Following {
+                    follower: Box::new(f),
+                    approach_len,
+                    leg_end,
+                    progress_at_s: ctx.robot.now_s(),
+                };
+                Status::Running
+            }
+            Err(e) => self.fail(ctx, format!("cannot follow the sweep path: {e}")),
+        }
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        let pose = ctx.pose();
+        let now = ctx.robot.now_s();
+        if ctx.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
+            self.bumps += 1;
+            if self.bumps > MAX_BUMPS {
+                return self.fail(
+                    ctx,
+                    format!(
+                        "bumped into something {} times during the sweep; last at ({:.2}, {:.2})",
+                        self.bumps, pose.x_m, pose.y_m
+                    ),
+                );
+            }
+            let ahead = ctx.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
+            let (bx, by) = (
+                pose.x_m + ahead * pose.theta_rad.cos(),
+                pose.y_m + ahead * pose.theta_rad.sin(),
+            );
+            ctx.obstacles
+                .mark_disc(&ctx.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
+            ctx.run
+                .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
+            ctx.stop();
+            self.state = State::BackingOff {
+                until_s: now + BACK_OFF_S,
+            };
+            return Status::Running;
+        }
+        match &mut self.state {
+            State::Idle => self.start_leg(ctx),
+            State::BackingOff { until_s } => {
+                if now >= *until_s {
+                    ctx.stop();
+                    self.start_leg(ctx)
+                } else {
+                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
+                    ctx.drive(-v, -v);
+                    Status::Running
+                }
+            }
+            State::Following {
+                follower,
+                approach_len,
+                leg_end,
+                progress_at_s,
+            } => {
+                let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
+                let xte = match ctx.robot.true_pose() {
+                    Some(t) => cross_track_error_m(follower.path(), t.x_m, t.y_m),
+                    None => cmd.cross_track_error_m,
+                };
+                if xte.is_finite() {
+                    ctx.cross_track_error_m = xte;
+                    ctx.max_cross_track_error_m = ctx.max_cross_track_error_m.max(xte);
+                }
+                let at = follower.target_index();
+                let on_route = at.saturating_sub(*approach_len) + self.rejoin;
+                if at >= *approach_len && on_route > self.reached {
+                    self.reached = on_route;
+                    *progress_at_s = now;
+                }
+                let leg_end = *leg_end;
+                if cmd.done {
+                    self.reached = self.reached.max(leg_end);
+                    if leg_end >= self.route.len() {
+                        return self.finish(ctx);
+                    }
+                    // A blocked run of lanes: detour past it.
+                    self.rejoin = leg_end;
+                    ctx.stop();
+                    return self.start_leg(ctx);
+                }
+                let stuck = now - *progress_at_s > STUCK_AFTER_S;
+                if ctx.obstacles_changed || stuck {
+                    ctx.obstacles_changed = false;
+                    let t = Self::traversable(ctx);
+                    self.mark_blocked(ctx, &t);
+                    let from = self.reached.max(self.rejoin);
+                    let newly_blocked = self.blocked[from.min(leg_end)..leg_end].iter().any(|&b| b);
+                    if newly_blocked || stuck {
+                        let skip = if stuck {
+                            (SKIP_M / PATH_STEP_M).ceil() as usize
+                        } else {
+                            0
+                        };
+                        self.rejoin = (from + skip).min(self.route.len());
+                        ctx.stop();
+                        return self.start_leg(ctx);
+                    }
+                }
+                ctx.drive(cmd.left_mps, cmd.right_mps);
+                Status::Running
+            }
+        }
+    }
+
+    fn finish(&mut self, ctx: &mut Ctx) -> Status {
+        ctx.stop();
+        self.state = State::Idle;
+        let total = path_length(&self.route);
+        let t = ctx.robot.now_s();
+        let driven = if self.skipped_m > 0.0 {
+            format!(
+                "{:.1} m of the {total:.1} m coverage path ({:.1} m skipped: blocked by obstacles the map does not show)",
+                (total - self.skipped_m).max(0.0),
+                self.skipped_m
+            )
+        } else {
+            format!("the whole {total:.1} m coverage path")
+        };
+        let message = format!(
+            "sweep: drove {driven}; sensor detection is not available yet (it needs the camera detector of the vision issue), so the sensors are the places file's"
+        );
+        ctx.logs.push(format!("[{t:.1} s] {message}"));
+        ctx.run.trace(&serde_json::json!({
+            "t": t, "event": "sweep_done", "length_m": total, "skipped_m": self.skipped_m,
+        }));
+        Status::Success
+    }
+}
+
+impl<'a> Action<Ctx<'a>> for Sweep {
+    fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
+        self.reason = None;
+        self.bumps = 0;
+        if let Err(e) = self.plan_route(ctx) {
+            return self.fail(ctx, e);
+        }
+        self.start_leg(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
+        self.tick(ctx)
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
+        ctx.stop();
+        self.state = State::Idle;
+    }
+
+    fn name(&self) -> String {
+        match &self.zone {
+            Some(z) => format!("sweep {} m in {z}", self.spacing_m),
+            None => format!("sweep {} m", self.spacing_m),
+        }
+    }
+
+    fn failure_reason(&self) -> Option<String> {
+        self.reason.clone()
+    }
+}
