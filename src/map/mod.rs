@@ -25,6 +25,7 @@
 //! wrote.
 
 mod bundle;
+pub mod compare;
 mod convert;
 mod error;
 mod grid;

@@ -8,6 +8,7 @@
 mod brushfire;
 pub mod coverage;
 mod distance;
+pub mod frontier;
 mod grid_astar;
 mod inflate;
 pub mod movingai;

@@ -1,0 +1,138 @@
+//! How well a built map matches the truth (the simulator's layout): the
+//! figures `map room` puts into the run report. The maps may differ in
+//! size and origin; they are compared at the truth's cell centres.
+
+use super::OccupancyGrid;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Truth cells that are known (free or occupied) inside the region.
+    pub compared_cells: usize,
+    /// Of those, the ones the built map also knows.
+    pub known_cells: usize,
+    /// Of those, the ones where it says the same (free / occupied).
+    pub agreeing_cells: usize,
+    /// `agreeing_cells / compared_cells`: unknown in the built map counts
+    /// as disagreement, so an unexplored corner lowers it.
+    pub agreement: f64,
+    /// Intersection over union of the free space of both maps.
+    pub free_iou: f64,
+    /// Truth-occupied cells the built map marks occupied within one cell:
+    /// walls drawn, allowing half a beam's footprint of misregistration.
+    pub walls_found: f64,
+}
+
+/// Compares `built` with `truth` at the truth's cells inside `region`
+/// (map frame: x_min, y_min, x_max, y_max; all of the truth without one).
+pub fn compare(
+    truth: &OccupancyGrid,
+    built: &OccupancyGrid,
+    region: Option<(f64, f64, f64, f64)>,
+) -> Agreement {
+    let (mut compared, mut known, mut agreeing) = (0usize, 0usize, 0usize);
+    let (mut inter, mut union) = (0usize, 0usize);
+    let (mut walls, mut walls_found) = (0usize, 0usize);
+    let built_at = |x: f64, y: f64| {
+        built
+            .world_to_cell(x, y)
+            .and_then(|(cx, cy)| built.get(cx, cy))
+    };
+    let built_occupied_near = |x: f64, y: f64| {
+        let r = built.resolution_m;
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                built_at(x + dx as f64 * r, y + dy as f64 * r)
+                    .is_some_and(|v| v >= super::OCCUPIED_MIN)
+            })
+        })
+    };
+    for cy in 0..truth.height {
+        for cx in 0..truth.width {
+            let (x, y) = truth.cell_to_world(cx, cy);
+            if region.is_some_and(|(x0, y0, x1, y1)| x < x0 || x > x1 || y < y0 || y > y1) {
+                continue;
+            }
+            let t_free = truth.is_free(cx, cy);
+            let t_occ = truth.is_occupied(cx, cy);
+            let b = built_at(x, y);
+            let b_free = b == Some(super::FREE);
+            let b_occ = b.is_some_and(|v| v >= super::OCCUPIED_MIN);
+            if t_free || b_free {
+                union += 1;
+                if t_free && b_free {
+                    inter += 1;
+                }
+            }
+            if !(t_free || t_occ) {
+                continue;
+            }
+            compared += 1;
+            if b_free || b_occ {
+                known += 1;
+                if t_free == b_free {
+                    agreeing += 1;
+                }
+            }
+            if t_occ {
+                walls += 1;
+                if built_occupied_near(x, y) {
+                    walls_found += 1;
+                }
+            }
+        }
+    }
+    let share = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    Agreement {
+        compared_cells: compared,
+        known_cells: known,
+        agreeing_cells: agreeing,
+        agreement: share(agreeing, compared),
+        free_iou: share(inter, union),
+        walls_found: share(walls_found, walls),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::{FREE, OCCUPIED, UNKNOWN};
+
+    fn room() -> OccupancyGrid {
+        let mut g = OccupancyGrid::filled(20, 20, 0.1, FREE);
+        for i in 0..20 {
+            for (x, y) in [(i, 0), (i, 19), (0, i), (19, i)] {
+                g.set(x, y, OCCUPIED);
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn a_map_agrees_with_itself_and_not_with_nothing() {
+        let t = room();
+        let same = compare(&t, &t, None);
+        assert_eq!(same.agreement, 1.0);
+        assert_eq!(same.free_iou, 1.0);
+        assert_eq!(same.walls_found, 1.0);
+        let blank = OccupancyGrid::filled(20, 20, 0.1, UNKNOWN);
+        let none = compare(&t, &blank, None);
+        assert_eq!(none.agreement, 0.0);
+        assert_eq!(none.free_iou, 0.0);
+        assert_eq!(none.known_cells, 0);
+    }
+
+    #[test]
+    fn half_explored_is_about_half() {
+        let t = room();
+        let mut b = room();
+        for y in 0..20 {
+            for x in 10..20 {
+                b.set(x, y, UNKNOWN);
+            }
+        }
+        let a = compare(&t, &b, None);
+        assert!((a.agreement - 0.5).abs() < 0.01, "{a:?}");
+        assert!(a.free_iou > 0.4 && a.free_iou < 0.6, "{a:?}");
+    }
+}
