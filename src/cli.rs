@@ -121,6 +121,15 @@ enum Command {
             allow_hyphen_values = true
         )]
         time_offset: f64,
+        /// Where each pose prediction comes from: `odometry` (the log's), or,
+        /// not trusting it, `constant-velocity` or `zero` motion.
+        #[arg(long, value_name = "PRIOR", default_value = "odometry",
+              value_parser = ["odometry", "constant-velocity", "zero"])]
+        prior: String,
+        /// The scan matcher: `point-to-line` (PL-ICP) or `point-to-point`.
+        #[arg(long, value_name = "METRIC", default_value = "point-to-line",
+              value_parser = ["point-to-line", "point-to-point"])]
+        icp: String,
         #[arg(long)]
         json: bool,
     },
@@ -273,6 +282,8 @@ pub fn main() -> ExitCode {
             optimize,
             score,
             time_offset,
+            prior,
+            icp,
             json,
         } => match (log, optimize, score) {
             (_, Some(graph), _) => crate::cmd::graph::run_optimize(&graph, out.as_deref(), json),
@@ -284,6 +295,8 @@ pub fn main() -> ExitCode {
                 out,
                 poses,
                 png,
+                prior,
+                icp,
                 json,
             }),
             (None, None, None) => {

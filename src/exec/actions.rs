@@ -279,7 +279,7 @@ impl Goto {
                 let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
                 // Where there is ground truth (the simulator), the error that
                 // counts is the true robot's distance from the planned path.
-                let xte = match ctx.robot.true_pose() {
+                let xte = match ctx.true_pose() {
                     Some(t) => cross_track_error_m(follower.path(), t.x_m, t.y_m),
                     None => cmd.cross_track_error_m,
                 };

@@ -76,7 +76,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
         }
     };
     eprint_diags(&checked.warnings, Some(&source));
-    let mut sim = match simulator(
+    let (mut sim, truth_layout) = match simulator(
         &checked,
         &mission_path,
         args.sim.as_deref(),
@@ -114,6 +114,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
         realtime: args.realtime,
         interrupt,
         progress,
+        truth_layout: Some(truth_layout),
     };
     let report = match run(
         &checked,
@@ -133,8 +134,8 @@ pub fn exec(args: ExecArgs) -> Outcome {
     }
 }
 
-/// The simulator for a checked mission: `--sim WORLD`, else the bundle's
-/// world file. Reports its own errors.
+/// The simulator for a checked mission (`--sim WORLD`, else the bundle's
+/// world file) and its true layout. Reports its own errors.
 fn simulator(
     checked: &check::Checked,
     mission_path: &Path,
@@ -142,17 +143,10 @@ fn simulator(
     seed: Option<u64>,
     resume: Option<&Resume>,
     camera_enabled: bool,
-) -> Result<Sim, Outcome> {
-    let Some(bundle) = &checked.bundle else {
-        eprintln!(
-            "error: {}: `rover exec` needs a map bundle (`map \"...\"`); `map room` is not available yet",
-            mission_path.display()
-        );
-        return Err(Outcome::Invalid);
-    };
-    let world_file = match world_file {
-        Some(w) => w.to_path_buf(),
-        None => {
+) -> Result<(Sim, crate::map::OccupancyGrid), Outcome> {
+    let world_file = match (world_file, &checked.bundle) {
+        (Some(w), _) => w.to_path_buf(),
+        (None, Some(bundle)) => {
             let w = world_path(&bundle.path);
             if !w.is_file() {
                 return Err(usage(format!(
@@ -162,6 +156,12 @@ fn simulator(
                 )));
             }
             w
+        }
+        (None, None) => {
+            return Err(usage(format!(
+                "{}: the mission has no map bundle, so no world to simulate, and the serial hardware robot is not available yet; pass --sim WORLD",
+                mission_path.display()
+            )));
         }
     };
     let world = World::load(&world_file).map_err(|d| {
@@ -179,10 +179,11 @@ fn simulator(
         camera_enabled,
         ..SimOptions::default()
     };
-    Sim::new(&world, &layout, &checked.robot, options).map_err(|e| {
+    let sim = Sim::new(&world, &layout, &checked.robot, options).map_err(|e| {
         eprintln!("error: {}: {e}", world_file.display());
         Outcome::Invalid
-    })
+    })?;
+    Ok((sim, layout.grid))
 }
 
 /// `rover bench`: each mission twice, camera off (as `exec` runs: nothing
@@ -224,10 +225,11 @@ pub fn bench(missions: &[PathBuf]) -> Outcome {
         let mut cells = Vec::new();
         let mut sim_s = 0.0;
         for camera in [false, true] {
-            let mut sim = match simulator(&checked, mission, None, None, None, camera) {
-                Ok(s) => s,
-                Err(o) => return o,
-            };
+            let (mut sim, truth_layout) =
+                match simulator(&checked, mission, None, None, None, camera) {
+                    Ok(s) => s,
+                    Err(o) => return o,
+                };
             let stem = mission
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -240,6 +242,7 @@ pub fn bench(missions: &[PathBuf]) -> Outcome {
                 realtime: false,
                 interrupt: Arc::new(AtomicBool::new(false)),
                 progress: None,
+                truth_layout: Some(truth_layout),
             };
             let report = match run(&checked, &source.text, &mut sim, &mut dir, None, &options) {
                 Ok(r) => r,

@@ -17,7 +17,9 @@ pub const CURRENT_SENSOR: &str = "sensor";
 
 pub struct ExecContext<'a> {
     pub robot: &'a mut dyn Robot,
-    pub bundle: &'a Bundle,
+    /// The map bundle the mission runs on; `map room` replaces it with the
+    /// map it built.
+    pub bundle: std::rc::Rc<Bundle>,
     pub profile: &'a RobotProfile,
     pub speed_limit_mps: f64,
     pub control_dt_s: f64,
@@ -54,11 +56,31 @@ pub struct ExecContext<'a> {
     pub for_each_blocks: HashMap<String, (usize, String)>,
     /// The lidar saw something the map does not hold since the last check.
     pub obstacles_changed: bool,
+    /// While set (`map room`), the run loop leaves each scan in
+    /// `latest_scan` for the mapper instead of matching it to the bundle's map.
+    pub mapping: bool,
+    pub latest_scan: Option<crate::robot::LaserScan>,
+    /// `map room` replaced the bundle: the run loop rebuilds what it derives from it.
+    pub bundle_changed: bool,
+    /// The simulator's true layout, for scoring a built map; `None` on hardware.
+    pub truth_layout: Option<std::rc::Rc<crate::map::OccupancyGrid>>,
+    /// What each `map room` built.
+    pub mapped: Vec<super::explore::MappedRoom>,
+    /// The pose of the estimate's frame in the simulator's world frame:
+    /// identity on a bundle's map; where `map room` began on a map it built.
+    pub frame_in_truth: Pose2,
 }
 
 impl ExecContext<'_> {
     pub fn pose(&self) -> Pose2 {
         self.odometry.pose()
+    }
+
+    /// Ground truth in the estimate's frame (the simulator only).
+    pub fn true_pose(&self) -> Option<Pose2> {
+        self.robot
+            .true_pose()
+            .map(|t| crate::slam::se2::relative(self.frame_in_truth, t))
     }
 
     /// Command wheel speeds, with a reversal interlock: the seed's encoders

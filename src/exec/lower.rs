@@ -139,10 +139,15 @@ impl Lowerer {
                 action: "detect",
                 needs: "the camera sensor detector (the vision issue)",
             }),
-            Action::MapRoom { .. } => Node::action(NotAvailable {
-                action: "map room",
-                needs: "live SLAM and frontier exploration (the mapping issue)",
-            }),
+            Action::MapRoom {
+                max_width_m,
+                max_height_m,
+                save_to,
+            } => Node::action(super::explore::MapRoom::new(
+                *max_width_m,
+                *max_height_m,
+                save_to.clone(),
+            )),
         };
         let node = match &step.on_failure {
             FailurePolicy::Propagate => node,

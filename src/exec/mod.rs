@@ -11,6 +11,7 @@
 pub mod actions;
 pub mod cmd;
 pub mod context;
+pub mod explore;
 pub mod lower;
 pub mod record;
 pub mod run;

@@ -70,6 +70,9 @@ pub struct Report {
     pub readings: Vec<Reading>,
     /// The mission's `log` lines and what actions report (a sweep's summary).
     pub log: Vec<String>,
+    /// What each `map room` built, and how it matches the truth.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mapped: Vec<super::explore::MappedRoom>,
     pub collisions: u32,
     pub resumed_from: Option<String>,
 }

@@ -7,9 +7,12 @@ use super::lower::{Lowered, lower};
 use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
 use crate::localize::{LikelihoodField, ScanMatcher, WheelOdometry};
+use crate::mission::check::Bundle;
 use crate::mission::check::Checked;
 use crate::plan::ObstacleLayer;
+use crate::robot::Pose2;
 use crate::robot::Robot;
+use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -29,6 +32,8 @@ pub struct RunOptions {
     pub interrupt: Arc<AtomicBool>,
     /// Shows the current step and sim time; `None` when stdout is not a terminal.
     pub progress: Option<indicatif::ProgressBar>,
+    /// The simulator's true layout, for scoring maps `map room` builds.
+    pub truth_layout: Option<crate::map::OccupancyGrid>,
 }
 
 /// Where a resumed run picks up.
@@ -45,19 +50,38 @@ pub fn run(
     resume: Option<&Resume>,
     options: &RunOptions,
 ) -> std::io::Result<Report> {
-    let Some(bundle) = checked.bundle.as_ref() else {
-        return Err(std::io::Error::other(
-            "a mission needs a map bundle to run (`map room` is not available yet)",
-        ));
-    };
     let profile = &checked.robot;
+    let bundle = match (checked.bundle.as_ref(), first_map_room(&checked.plan)) {
+        (Some(b), _) => Rc::new(Bundle::new(
+            b.path.clone(),
+            b.map.clone(),
+            b.places.clone(),
+            profile.footprint_radius_m,
+        )),
+        // Nothing known yet: a blank map, until `map room` replaces it.
+        (None, Some((w_m, h_m, path))) => Rc::new(blank_bundle(w_m, h_m, path, profile)),
+        (None, None) => {
+            return Err(std::io::Error::other(
+                "a mission without a map bundle must begin with `map room`",
+            ));
+        }
+    };
     let wall_start = Instant::now();
     let mission_file = checked.plan.source.display().to_string();
     let cp = resume.map(|r| &r.checkpoint);
-    let start_pose = cp.map_or_else(
-        || robot.true_pose().unwrap_or_default(),
-        |c| c.estimated_pose,
-    );
+    // Where the robot believes it starts: the bundle's start place (a robot
+    // starts docked); without one, the simulator's start (nothing else can
+    // know it until `localize`); a blank map starts at its origin.
+    let start_pose = match (cp, &bundle.start) {
+        (Some(c), _) => c.estimated_pose,
+        (None, Some((_, p))) => Pose2 {
+            x_m: p.x_m,
+            y_m: p.y_m,
+            theta_rad: p.heading_rad.unwrap_or(0.0),
+        },
+        (None, None) if checked.bundle.is_none() => Pose2::default(),
+        (None, None) => robot.true_pose().unwrap_or_default(),
+    };
     let Lowered {
         root,
         steps,
@@ -81,7 +105,7 @@ pub fn run(
     }
     let mission_start = cp.and_then(|c| c.true_pose).unwrap_or(start_pose);
     let mut ctx = ExecContext {
-        bundle,
+        bundle: Rc::clone(&bundle),
         profile,
         speed_limit_mps: checked.plan.speed_limit_mps,
         control_dt_s: 1.0 / CONTROL_RATE_HZ,
@@ -117,10 +141,20 @@ pub fn run(
         checkpoint_due: false,
         for_each_blocks,
         obstacles_changed: false,
+        mapping: false,
+        latest_scan: None,
+        bundle_changed: false,
+        truth_layout: options.truth_layout.clone().map(Rc::new),
+        mapped: Vec::new(),
+        // A blank map's frame is where the robot starts.
+        frame_in_truth: match checked.bundle {
+            None => robot.true_pose().unwrap_or_default(),
+            Some(_) => Pose2::default(),
+        },
         robot,
     };
     let mut tree = Tree::new(root);
-    let field = LikelihoodField::new(&bundle.map.grid, 0.5);
+    let mut field = LikelihoodField::new(&ctx.bundle.map.grid, 0.5);
     let matcher = ScanMatcher::default();
     let distance_before = cp.map_or(0.0, |c| c.distance_m);
     let collisions_before = cp.map_or(0, |c| c.collisions);
@@ -170,7 +204,16 @@ pub fn run(
         // Frames are rendered when taken; nothing uses them until the
         // vision issue lands, but a robot with a camera on delivers them.
         let _frame = ctx.robot.take_frame();
-        if let Some(scan) = ctx.robot.take_scan() {
+        if std::mem::take(&mut ctx.bundle_changed) {
+            field = LikelihoodField::new(&ctx.bundle.map.grid, 0.5);
+            ctx.obstacles = ObstacleLayer::new(&ctx.bundle.map.grid);
+        }
+        let scan = ctx.robot.take_scan();
+        if ctx.mapping {
+            if scan.is_some() {
+                ctx.latest_scan = scan;
+            }
+        } else if let Some(scan) = scan {
             // Keep dead reckoning on the map: fit the scan to it.
             let points = scan_points(&scan, profile);
             if let Some(m) = matcher.fit(&field, ctx.pose(), &points) {
@@ -183,6 +226,7 @@ pub fn run(
                 p.y_m + mount * p.theta_rad.sin(),
                 p.theta_rad,
             );
+            let bundle = Rc::clone(&ctx.bundle);
             let new = ctx.obstacles.add_scan(
                 &bundle.map.grid,
                 sensor,
@@ -197,7 +241,7 @@ pub fn run(
             next_pose_trace = now + 1.0 / TRACE_POSE_RATE_HZ;
             let est = ctx.pose();
             let truth = ctx.robot.true_pose();
-            if let Some(t) = truth {
+            if let Some(t) = ctx.true_pose() {
                 let e = ((t.x_m - est.x_m).powi(2) + (t.y_m - est.y_m).powi(2)).sqrt();
                 max_position_error_m = Some(max_position_error_m.map_or(e, |m: f64| m.max(e)));
             }
@@ -253,6 +297,7 @@ pub fn run(
         max_position_error_m,
         readings: ctx.readings.clone(),
         log: ctx.logs.clone(),
+        mapped: ctx.mapped.clone(),
         collisions: collisions_before + ctx.robot.collisions(),
         resumed_from: resume.map(|r| r.from.clone()),
     };
@@ -327,5 +372,45 @@ pub fn reading_line(r: &Reading) -> String {
         r.reading.values.len(),
         r.reading.unit,
         r.reading.rssi_dbm.round()
+    )
+}
+
+/// The size limit and save path of the plan's first step, when it is `map room`.
+fn first_map_room(
+    plan: &crate::mission::plan::Plan,
+) -> Option<(f64, f64, Option<std::path::PathBuf>)> {
+    match &plan.steps.first()?.action {
+        crate::mission::plan::Action::MapRoom {
+            max_width_m,
+            max_height_m,
+            save_to,
+        } => Some((*max_width_m, *max_height_m, save_to.clone())),
+        _ => None,
+    }
+}
+
+/// All unknown, twice the size limit each way around the start (the room
+/// may lie to any side of it), at the seed's 5 cm cells.
+fn blank_bundle(
+    max_width_m: f64,
+    max_height_m: f64,
+    save_to: Option<std::path::PathBuf>,
+    profile: &crate::profile::RobotProfile,
+) -> Bundle {
+    const RES_M: f64 = 0.05;
+    let (w, h) = (
+        (2.0 * max_width_m / RES_M).ceil() as usize + 2,
+        (2.0 * max_height_m / RES_M).ceil() as usize + 2,
+    );
+    let mut grid = crate::map::OccupancyGrid::filled(w, h, RES_M, crate::map::UNKNOWN);
+    grid.origin_x_m = -(w as f64) * RES_M / 2.0;
+    grid.origin_y_m = -(h as f64) * RES_M / 2.0;
+    let path = save_to.unwrap_or_else(|| "room.yaml".into());
+    let map = crate::map::Map::from_grid(grid, "room.pgm");
+    Bundle::new(
+        path,
+        map,
+        crate::places::Places::default(),
+        profile.footprint_radius_m,
     )
 }

@@ -271,7 +271,7 @@ impl Sweep {
                 progress_at_s,
             } => {
                 let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
-                let xte = match ctx.robot.true_pose() {
+                let xte = match ctx.true_pose() {
                     Some(t) => cross_track_error_m(follower.path(), t.x_m, t.y_m),
                     None => cmd.cross_track_error_m,
                 };

@@ -3,9 +3,10 @@
 //! size and origin; they are compared at the truth's cell centres.
 
 use super::OccupancyGrid;
-use serde::Serialize;
+use crate::robot::Pose2;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Agreement {
     /// Truth cells that are known (free or occupied) inside the region.
     pub compared_cells: usize,
@@ -24,18 +25,27 @@ pub struct Agreement {
 }
 
 /// Compares `built` with `truth` at the truth's cells inside `region`
-/// (map frame: x_min, y_min, x_max, y_max; all of the truth without one).
+/// (truth frame: x_min, y_min, x_max, y_max; all of the truth without one).
+/// `built_frame` is the pose of the built map's frame in the truth's (a map
+/// built from where the robot started has its origin there).
 pub fn compare(
     truth: &OccupancyGrid,
     built: &OccupancyGrid,
+    built_frame: Pose2,
     region: Option<(f64, f64, f64, f64)>,
 ) -> Agreement {
+    let (s, c) = built_frame.theta_rad.sin_cos();
+    let to_built = |x: f64, y: f64| {
+        let (dx, dy) = (x - built_frame.x_m, y - built_frame.y_m);
+        (c * dx + s * dy, -s * dx + c * dy)
+    };
     let (mut compared, mut known, mut agreeing) = (0usize, 0usize, 0usize);
     let (mut inter, mut union) = (0usize, 0usize);
     let (mut walls, mut walls_found) = (0usize, 0usize);
     let built_at = |x: f64, y: f64| {
+        let (bx, by) = to_built(x, y);
         built
-            .world_to_cell(x, y)
+            .world_to_cell(bx, by)
             .and_then(|(cx, cy)| built.get(cx, cy))
     };
     let built_occupied_near = |x: f64, y: f64| {
@@ -111,12 +121,12 @@ mod tests {
     #[test]
     fn a_map_agrees_with_itself_and_not_with_nothing() {
         let t = room();
-        let same = compare(&t, &t, None);
+        let same = compare(&t, &t, Pose2::default(), None);
         assert_eq!(same.agreement, 1.0);
         assert_eq!(same.free_iou, 1.0);
         assert_eq!(same.walls_found, 1.0);
         let blank = OccupancyGrid::filled(20, 20, 0.1, UNKNOWN);
-        let none = compare(&t, &blank, None);
+        let none = compare(&t, &blank, Pose2::default(), None);
         assert_eq!(none.agreement, 0.0);
         assert_eq!(none.free_iou, 0.0);
         assert_eq!(none.known_cells, 0);
@@ -131,7 +141,7 @@ mod tests {
                 b.set(x, y, UNKNOWN);
             }
         }
-        let a = compare(&t, &b, None);
+        let a = compare(&t, &b, Pose2::default(), None);
         assert!((a.agreement - 0.5).abs() < 0.01, "{a:?}");
         assert!(a.free_iou > 0.4 && a.free_iou < 0.6, "{a:?}");
     }

@@ -1,0 +1,83 @@
+//! From a lidar scan to the points a localizer weighs: the lidar mount
+//! transform (DESIGN.md §3.3: 0.15 m ahead of the robot's centre), the
+//! readings the seed drops (beyond 3.5 m they come back too short; below
+//! 20 mm, 0 and NaN are error codes), and beam subsampling (AMCL's
+//! `laser_max_beams`: evenly spaced beams, since neighbours say nearly the
+//! same and the likelihood model treats them as independent).
+
+use crate::profile::RobotProfile;
+use crate::robot::LaserScan;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamSelector {
+    /// The lidar sits this far ahead of the robot's centre (DESIGN.md §2: 0.15 m).
+    pub mount_forward_m: f64,
+    /// URG-04LX minimum range, 20 mm.
+    pub min_range_m: f64,
+    /// The seed drops readings beyond 3.5 m (DESIGN.md §2).
+    pub max_range_m: f64,
+}
+
+impl BeamSelector {
+    pub fn from_profile(profile: &RobotProfile) -> BeamSelector {
+        BeamSelector {
+            mount_forward_m: profile.lidar.mount_forward_m,
+            min_range_m: profile.lidar.min_range_m,
+            max_range_m: profile.lidar.reliable_range_m,
+        }
+    }
+
+    /// Every usable reading as a point in the robot frame, metres.
+    /// NaN, infinite, zero and out-of-range readings are skipped.
+    pub fn points(&self, scan: &LaserScan) -> Vec<(f64, f64)> {
+        if !(scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite()) {
+            return Vec::new();
+        }
+        scan.ranges_m
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &r)| {
+                let r = f64::from(r);
+                if !(r >= self.min_range_m && r <= self.max_range_m) {
+                    return None;
+                }
+                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+                Some((self.mount_forward_m + r * a.cos(), r * a.sin()))
+            })
+            .collect()
+    }
+
+    /// The smallest reading (any range up to the sensor's maximum) within
+    /// `half_angle_rad` of straight ahead, measured from the robot's
+    /// centre; `None` when that cone holds no return.
+    pub fn front_clearance_m(&self, scan: &LaserScan, half_angle_rad: f64) -> Option<f64> {
+        if !(scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite()) {
+            return None;
+        }
+        scan.ranges_m
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &r)| {
+                let r = f64::from(r);
+                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+                (r >= self.min_range_m && r.is_finite() && a.abs() <= half_angle_rad)
+                    .then(|| (self.mount_forward_m + r * a.cos()).hypot(r * a.sin()))
+            })
+            .min_by(f64::total_cmp)
+    }
+}
+
+/// At most `max` points, evenly spaced through `points` (all of them when
+/// there are fewer).
+pub fn subsample(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max {
+        return points.to_vec();
+    }
+    if max == 0 {
+        return Vec::new();
+    }
+    let step = points.len() as f64 / max as f64;
+    (0..max)
+        .map(|i| points[((i as f64 + 0.5) * step) as usize % points.len()])
+        .collect()
+}

@@ -1,0 +1,591 @@
+//! The mission's `localize` action as a pure state machine: the executor
+//! calls [`GlobalLocalization::step`] every tick with the odometry pose,
+//! the newest scan (if one came) and the clock, and does what it answers.
+//!
+//! 1. **Look round**: spin on the spot (`spin_radps`), stitching the scans
+//!    by odometry into a panorama until the robot has turned
+//!    `panorama_turn_rad` (the 240° field of view then covers the circle).
+//!    A look round with too few usable returns (the middle of a big room:
+//!    the seed drops readings past 3.5 m) makes it creep forward instead,
+//!    while nothing is close ahead.
+//! 2. **Seed** (the seed's design, DESIGN.md §3 row 5): template-match the
+//!    panorama against the map ([`TemplateLocator`]) and put particles
+//!    around the candidates plus some uniformly over free space.
+//! 3. **Filter** every scan after that ([`ParticleFilter`]); while the
+//!    likelihood has collapsed, recovery particles are drawn around fresh
+//!    candidates too.
+//! 4. **Check for rivals** once the estimate has stayed converged for
+//!    `stable_updates` steps: the filter is overconfident by design, so the
+//!    recent panorama is scan-matched at every other candidate; if one fits
+//!    about as well, the place is ambiguous within sensor range: re-seed
+//!    around all of them and creep `explore_m` on before judging again.
+//! 5. **Done** when no rival is left; from then on
+//!    [`GlobalLocalization::track`] keeps the pose.
+//! 6. **Failed** when `timeout_s` passes first, with the modes the belief
+//!    was split between (a square room gives four).
+//!
+//! `step` after `Done` keeps answering `Done` (with the tracked estimate);
+//! [`GlobalLocalization::restart`] starts over.
+
+use super::beams::{BeamSelector, subsample};
+use super::odometry::wrap_angle;
+use super::particle_filter::{Estimate, ParticleFilter, ParticleFilterParams};
+use super::scan_match::ScanMatcher;
+use super::template_locator::{TemplateLocator, TemplateLocatorParams};
+use crate::map::OccupancyGrid;
+use crate::profile::RobotProfile;
+use crate::robot::{LaserScan, Pose2};
+
+/// Modes reported on failure: at most this many, each with this share at least.
+const MAX_MODES: usize = 8;
+const MIN_MODE_WEIGHT: f64 = 0.05;
+
+/// 10 s of scans at 10 Hz: older ones carry too much odometry drift.
+const MAX_SWEEP_SCANS: usize = 100;
+/// Points of the sweep that rival poses are judged on.
+const RIVAL_POINTS: usize = 400;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalizeParams {
+    pub filter: ParticleFilterParams,
+    pub locator: TemplateLocatorParams,
+    /// Particles seeded around each template-matching candidate.
+    pub particles_per_candidate: usize,
+    /// Particles seeded uniformly over free space, in case no candidate is right.
+    pub uniform_particles: usize,
+    /// Spread around a candidate: about the template's pixel and heading step.
+    pub candidate_sigma_xy_m: f64,
+    pub candidate_sigma_theta_rad: f64,
+    /// Spin rate while localizing. 0.8 rad/s keeps the wheels at 0.42 km/h
+    /// rim speed (the seed's PIDs manage it) and turns the 240° field of
+    /// view through a full circle in about 2.6 s.
+    pub spin_radps: f64,
+    /// Forward speed when the scan sees too little.
+    pub creep_mps: f64,
+    /// Creep only while nothing is closer than this ahead (±`creep_cone_rad`).
+    pub creep_clearance_m: f64,
+    pub creep_cone_rad: f64,
+    /// Fewer usable returns than this and the view is too poor to start from.
+    pub min_points: usize,
+    /// Filter steps in a row the estimate must stay converged.
+    pub stable_updates: usize,
+    pub timeout_s: f64,
+    /// How often recovery candidates are recomputed while injecting.
+    pub proposal_refresh_s: f64,
+    /// Spin this far, stitching the scans by odometry, before the template
+    /// match: the 240° field of view then covers the full circle, and a
+    /// panorama is far less ambiguous than one scan. Rover's choice.
+    pub panorama_turn_rad: f64,
+    /// Points kept per scan in the panorama (the filter still weighs only
+    /// `filter.max_beams` of them).
+    pub panorama_points_per_scan: usize,
+    /// Another pose whose sweep fit is within this share of beams of the
+    /// estimate's, and farther than the separation, makes it ambiguous.
+    pub rival_fit_margin: f64,
+    pub rival_separation_m: f64,
+    pub rival_separation_rad: f64,
+    pub rival_check_interval_s: f64,
+    /// When ambiguous, drive this far before judging again.
+    pub explore_m: f64,
+}
+
+impl Default for LocalizeParams {
+    fn default() -> Self {
+        LocalizeParams {
+            filter: ParticleFilterParams::default(),
+            locator: TemplateLocatorParams::default(),
+            particles_per_candidate: 250,
+            uniform_particles: 1500,
+            candidate_sigma_xy_m: 0.1,
+            candidate_sigma_theta_rad: 3f64.to_radians(),
+            spin_radps: 0.8,
+            creep_mps: 0.3,
+            creep_clearance_m: 0.8,
+            creep_cone_rad: 45f64.to_radians(),
+            min_points: 40,
+            stable_updates: 5,
+            timeout_s: 30.0,
+            proposal_refresh_s: 1.0,
+            panorama_turn_rad: 130f64.to_radians(),
+            panorama_points_per_scan: 120,
+            rival_fit_margin: 0.03,
+            rival_separation_m: 0.3,
+            rival_separation_rad: 10f64.to_radians(),
+            rival_check_interval_s: 0.5,
+            explore_m: 1.0,
+        }
+    }
+}
+
+/// What the executor should do this tick.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LocalizeStep {
+    /// Command this body motion (m/s forward, rad/s counter-clockwise).
+    Drive { v_mps: f64, omega_radps: f64 },
+    /// Localized: stop, and use [`GlobalLocalization::track`] from now on.
+    Done(Estimate),
+    /// Gave up: stop.
+    Failed(LocalizeFailure),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum LocalizeFailure {
+    /// `timeout_s` passed without a converged estimate; `best` is the
+    /// filter's belief then (if it had started), `modes` the poses its
+    /// belief is split between with their weights (several: the map looks
+    /// alike from each, as a square room does from four).
+    Timeout {
+        elapsed_s: f64,
+        best: Option<Estimate>,
+        modes: Vec<(Pose2, f64)>,
+    },
+}
+
+impl std::fmt::Display for LocalizeFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LocalizeFailure::Timeout {
+                elapsed_s,
+                best,
+                modes,
+            } => {
+                write!(f, "not localized after {elapsed_s:.1} s")?;
+                if modes.len() > 1 {
+                    write!(
+                        f,
+                        ": the map looks alike from {} places; drive somewhere less symmetric",
+                        modes.len()
+                    )?;
+                }
+                if let Some(b) = best {
+                    write!(
+                        f,
+                        " (best guess x {:.2} m, y {:.2} m, heading {:.1}°, σ {:.2} m / {:.1}°, {:.0} % of beams on the map)",
+                        b.pose.x_m,
+                        b.pose.y_m,
+                        b.pose.theta_rad.to_degrees(),
+                        b.sigma_xy_m(),
+                        b.sigma_theta_rad().to_degrees(),
+                        100.0 * b.fit_fraction
+                    )?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Localizing,
+    Tracking,
+    Failed,
+}
+
+pub struct GlobalLocalization {
+    params: LocalizeParams,
+    beams: BeamSelector,
+    locator: TemplateLocator,
+    filter: ParticleFilter,
+    phase: Phase,
+    started_s: Option<f64>,
+    initialised: bool,
+    stable: usize,
+    last_points: Vec<(f64, f64)>,
+    front_clear: bool,
+    last_estimate: Option<Estimate>,
+    /// The odometry pose `last_estimate` is of.
+    estimate_odom: Option<Pose2>,
+    proposals_at_s: f64,
+    failure: Option<LocalizeFailure>,
+    /// Scans since the start (odometry pose, robot-frame points) for the panorama.
+    sweep: Vec<(Pose2, Vec<(f64, f64)>)>,
+    /// Rotation the odometry has seen since the start, radians.
+    turned_rad: f64,
+    /// Path length the odometry has seen since the start, metres.
+    travelled_m: f64,
+    /// Rotation since the last scan with `min_points` usable returns.
+    turned_blind_rad: f64,
+    /// While ambiguous: drive on until `travelled_m` reaches this.
+    explore_until_m: f64,
+    rivals_checked_s: f64,
+    matcher: ScanMatcher,
+    last_odom: Option<Pose2>,
+}
+
+impl GlobalLocalization {
+    /// Everything derived from the map (likelihood field, wall image) is
+    /// built here, once.
+    pub fn new(
+        map: &OccupancyGrid,
+        profile: &RobotProfile,
+        params: LocalizeParams,
+        seed: u64,
+    ) -> GlobalLocalization {
+        let mut filter_params = params.filter.clone();
+        filter_params.z_max_m = profile.lidar.reliable_range_m;
+        GlobalLocalization {
+            beams: BeamSelector::from_profile(profile),
+            locator: TemplateLocator::new(map, params.locator.clone()),
+            filter: ParticleFilter::new(map, filter_params, seed),
+            params,
+            phase: Phase::Localizing,
+            started_s: None,
+            initialised: false,
+            stable: 0,
+            last_points: Vec::new(),
+            front_clear: false,
+            last_estimate: None,
+            estimate_odom: None,
+            proposals_at_s: f64::NEG_INFINITY,
+            failure: None,
+            sweep: Vec::new(),
+            turned_rad: 0.0,
+            travelled_m: 0.0,
+            turned_blind_rad: 0.0,
+            explore_until_m: 0.0,
+            rivals_checked_s: f64::NEG_INFINITY,
+            matcher: ScanMatcher::default(),
+            last_odom: None,
+        }
+    }
+
+    pub fn filter(&self) -> &ParticleFilter {
+        &self.filter
+    }
+
+    pub fn locator(&self) -> &TemplateLocator {
+        &self.locator
+    }
+
+    /// The newest estimate, once the filter has started.
+    pub fn estimate(&self) -> Option<Estimate> {
+        self.last_estimate
+    }
+
+    pub fn is_localized(&self) -> bool {
+        self.phase == Phase::Tracking
+    }
+
+    /// Forget everything and localize from scratch at the next `step`.
+    pub fn restart(&mut self) {
+        self.phase = Phase::Localizing;
+        self.started_s = None;
+        self.initialised = false;
+        self.stable = 0;
+        self.last_estimate = None;
+        self.estimate_odom = None;
+        self.failure = None;
+        self.proposals_at_s = f64::NEG_INFINITY;
+        self.sweep.clear();
+        self.turned_rad = 0.0;
+        self.travelled_m = 0.0;
+        self.turned_blind_rad = 0.0;
+        self.explore_until_m = 0.0;
+        self.rivals_checked_s = f64::NEG_INFINITY;
+        self.last_odom = None;
+    }
+
+    /// One tick of the `localize` action.
+    pub fn step(&mut self, odom_pose: Pose2, scan: Option<&LaserScan>, now_s: f64) -> LocalizeStep {
+        match self.phase {
+            Phase::Tracking => {
+                if let Some(scan) = scan {
+                    self.track(odom_pose, Some(scan));
+                }
+                if let Some(e) = self.last_estimate {
+                    return LocalizeStep::Done(e);
+                }
+            }
+            Phase::Failed => {
+                if let Some(f) = &self.failure {
+                    return LocalizeStep::Failed(f.clone());
+                }
+            }
+            Phase::Localizing => {}
+        }
+        let started = *self.started_s.get_or_insert(now_s);
+        if let Some(last) = self.last_odom.replace(odom_pose) {
+            let turn = wrap_angle(odom_pose.theta_rad - last.theta_rad).abs();
+            self.turned_rad += turn;
+            self.turned_blind_rad += turn;
+            self.travelled_m += (odom_pose.x_m - last.x_m).hypot(odom_pose.y_m - last.y_m);
+        }
+        if let Some(scan) = scan {
+            self.take_scan(scan);
+            if self.last_points.len() >= self.params.min_points {
+                self.turned_blind_rad = 0.0;
+            }
+            if self.localize_with(odom_pose, now_s) {
+                if let Some(e) = self.last_estimate {
+                    self.phase = Phase::Tracking;
+                    return LocalizeStep::Done(e);
+                }
+            }
+        }
+        let elapsed_s = now_s - started;
+        if elapsed_s.is_nan() || elapsed_s > self.params.timeout_s {
+            let modes = if self.initialised {
+                self.filter.modes(MAX_MODES, MIN_MODE_WEIGHT)
+            } else {
+                Vec::new()
+            };
+            let failure = LocalizeFailure::Timeout {
+                elapsed_s,
+                best: self.last_estimate,
+                modes,
+            };
+            self.phase = Phase::Failed;
+            self.failure = Some(failure.clone());
+            return LocalizeStep::Failed(failure);
+        }
+        self.drive()
+    }
+
+    /// After `Done`: one filter step per scan; the estimate to steer by,
+    /// carried on by odometry between scans. Before any localization it
+    /// starts a global one on the first scan (without driving), so it never
+    /// lacks an answer; if the robot is carried off, augmented MCL's
+    /// recovery particles find it again (or call [`Self::restart`] and `step`).
+    pub fn track(&mut self, odom_pose: Pose2, scan: Option<&LaserScan>) -> Estimate {
+        if let Some(scan) = scan {
+            self.take_scan(scan);
+            if !self.initialised {
+                self.start_filter(odom_pose, f64::NEG_INFINITY);
+            } else if self.filter.update(odom_pose, &self.last_points) {
+                if self.filter.injection_probability() > 0.0 {
+                    // Lost: recovery particles around where this scan fits.
+                    let c = self.locator.candidates(&self.last_points);
+                    self.filter
+                        .set_proposals(c.iter().map(|c| c.pose).collect());
+                }
+                self.last_estimate = Some(self.filter.estimate(&self.last_points));
+                self.estimate_odom = Some(odom_pose);
+            }
+        }
+        let e = self
+            .last_estimate
+            .unwrap_or_else(|| self.filter.estimate(&self.last_points));
+        // Between filter steps, carry the estimate on by the odometry since.
+        match self.estimate_odom {
+            Some(at) => Estimate {
+                pose: compose(e.pose, relative(at, odom_pose)),
+                ..e
+            },
+            None => e,
+        }
+    }
+
+    fn take_scan(&mut self, scan: &LaserScan) {
+        self.last_points = self.beams.points(scan);
+        self.front_clear = self
+            .beams
+            .front_clearance_m(scan, self.params.creep_cone_rad)
+            .is_none_or(|d| d > self.params.creep_clearance_m);
+    }
+
+    /// A filter step on the newest scan; true once converged for long enough.
+    fn localize_with(&mut self, odom_pose: Pose2, now_s: f64) -> bool {
+        // Every scan joins the sweep: the panorama the filter starts from,
+        // and the local map rival poses are judged on.
+        let keep = subsample(&self.last_points, self.params.panorama_points_per_scan);
+        self.sweep.push((odom_pose, keep));
+        if self.sweep.len() > MAX_SWEEP_SCANS {
+            self.sweep.drain(..self.sweep.len() - MAX_SWEEP_SCANS);
+        }
+        if !self.initialised {
+            // The step that completes the panorama seeds the filter;
+            // convergence is judged from the next one.
+            if self.turned_rad >= self.params.panorama_turn_rad {
+                let panorama = self.panorama(odom_pose);
+                self.start_filter_with(odom_pose, &panorama, now_s);
+            }
+            return false;
+        }
+        if !self.filter.update(odom_pose, &self.last_points) {
+            return false;
+        }
+        if self.filter.injection_probability() > 0.0
+            && now_s - self.proposals_at_s >= self.params.proposal_refresh_s
+        {
+            let c = self.locator.candidates(&self.last_points);
+            self.filter
+                .set_proposals(c.iter().map(|c| c.pose).collect());
+            self.proposals_at_s = now_s;
+        }
+        let e = self.filter.estimate(&self.last_points);
+        self.last_estimate = Some(e);
+        self.estimate_odom = Some(odom_pose);
+        self.stable = if e.converged { self.stable + 1 } else { 0 };
+        if self.stable < self.params.stable_updates.max(1)
+            || now_s - self.rivals_checked_s < self.params.rival_check_interval_s
+        {
+            return false;
+        }
+        // Converged, but the filter is overconfident by design (beams
+        // taken as independent): a place that looks the same within the
+        // lidar's 3.5 m would win or lose by chance. So check the whole
+        // sweep against every other place template matching proposes.
+        self.rivals_checked_s = now_s;
+        let panorama = subsample(&self.panorama(odom_pose), RIVAL_POINTS);
+        let rivals = self.rivals(e.pose, &panorama);
+        if rivals.is_empty() {
+            return true;
+        }
+        // Ambiguous: keep every hypothesis and drive on until the views differ.
+        let mut poses = vec![e.pose];
+        poses.extend(rivals);
+        // No uniform ones: they let a wrong look-alike win (tried: 1 wrong
+        // claim in 50 on each map).
+        self.filter.init_candidates(
+            &poses,
+            self.params.particles_per_candidate,
+            0,
+            self.params.candidate_sigma_xy_m,
+            self.params.candidate_sigma_theta_rad,
+        );
+        self.filter.update(odom_pose, &self.last_points);
+        self.stable = 0;
+        self.explore_until_m = self.travelled_m + self.params.explore_m;
+        false
+    }
+
+    /// Poses other than `estimate` where `points` (robot frame) fit the map
+    /// about as well or better, each refined by scan matching.
+    fn rivals(&self, estimate: Pose2, points: &[(f64, f64)]) -> Vec<Pose2> {
+        let (own, own_fit) = self.fit(estimate, points);
+        let mut out: Vec<Pose2> = Vec::new();
+        for c in self.locator.candidates(points) {
+            let (pose, fit) = self.fit(c.pose, points);
+            let apart = |a: Pose2, b: Pose2| {
+                (a.x_m - b.x_m).hypot(a.y_m - b.y_m) > self.params.rival_separation_m
+                    || wrap_angle(a.theta_rad - b.theta_rad).abs()
+                        > self.params.rival_separation_rad
+            };
+            if fit >= own_fit - self.params.rival_fit_margin
+                && apart(pose, own)
+                && out.iter().all(|&o| apart(o, pose))
+            {
+                out.push(pose);
+            }
+        }
+        out
+    }
+
+    /// `guess` refined by scan matching, and the share of `points` on the map from there.
+    fn fit(&self, guess: Pose2, points: &[(f64, f64)]) -> (Pose2, f64) {
+        let field = self.filter.field();
+        let pose = self
+            .matcher
+            .fit(field, guess, points)
+            .map_or(guess, |m| m.pose);
+        let inlier = self.filter.params().fit_inlier_m;
+        let (s, c) = pose.theta_rad.sin_cos();
+        let on = points
+            .iter()
+            .filter(|&&(qx, qy)| {
+                let (x, y) = (pose.x_m + c * qx - s * qy, pose.y_m + s * qx + c * qy);
+                field
+                    .sample(x, y)
+                    .is_some_and(|(d, _, _)| d.abs() <= inlier)
+            })
+            .count();
+        (pose, on as f64 / points.len().max(1) as f64)
+    }
+
+    /// The newest scans of the sweep that together turned through
+    /// `panorama_turn_rad` (older ones only add odometry drift), in the
+    /// robot frame at `odom_pose`, stitched by odometry.
+    fn panorama(&self, odom_pose: Pose2) -> Vec<(f64, f64)> {
+        let mut first = self.sweep.len().saturating_sub(1);
+        let mut turned = 0.0;
+        while first > 0 && turned < self.params.panorama_turn_rad {
+            turned +=
+                wrap_angle(self.sweep[first].0.theta_rad - self.sweep[first - 1].0.theta_rad).abs();
+            first -= 1;
+        }
+        let (s0, c0) = odom_pose.theta_rad.sin_cos();
+        let mut out = Vec::new();
+        for (o, points) in &self.sweep[first..] {
+            let (s, c) = o.theta_rad.sin_cos();
+            for &(qx, qy) in points {
+                // Into the odometry frame, then into the robot frame now.
+                let (x, y) = (o.x_m + c * qx - s * qy, o.y_m + s * qx + c * qy);
+                let (dx, dy) = (x - odom_pose.x_m, y - odom_pose.y_m);
+                out.push((c0 * dx + s0 * dy, -s0 * dx + c0 * dy));
+            }
+        }
+        out
+    }
+
+    /// Global initialisation from the newest scan; false when it says too little.
+    fn start_filter(&mut self, odom_pose: Pose2, now_s: f64) -> bool {
+        let points = std::mem::take(&mut self.last_points);
+        let started = self.start_filter_with(odom_pose, &points, now_s);
+        self.last_points = points;
+        started
+    }
+
+    /// Global initialisation from `points` (robot frame at `odom_pose`).
+    fn start_filter_with(&mut self, odom_pose: Pose2, points: &[(f64, f64)], now_s: f64) -> bool {
+        if points.len() < self.params.min_points {
+            return false;
+        }
+        let candidates = self.locator.candidates(points);
+        let poses: Vec<Pose2> = candidates.iter().map(|c| c.pose).collect();
+        self.filter.init_candidates(
+            &poses,
+            self.params.particles_per_candidate,
+            self.params.uniform_particles,
+            self.params.candidate_sigma_xy_m,
+            self.params.candidate_sigma_theta_rad,
+        );
+        self.filter.set_proposals(poses);
+        self.proposals_at_s = now_s;
+        self.filter.update(odom_pose, points);
+        self.sweep.clear();
+        self.initialised = true;
+        self.last_estimate = Some(self.filter.estimate(points));
+        self.estimate_odom = Some(odom_pose);
+        true
+    }
+
+    fn drive(&self) -> LocalizeStep {
+        // Blind: turned far enough for the 240° field of view to have swept
+        // the whole circle, without a usable view (the middle of a big room).
+        let blind = self.turned_blind_rad >= self.params.panorama_turn_rad;
+        let exploring = self.travelled_m < self.explore_until_m;
+        if (blind || exploring) && self.front_clear {
+            LocalizeStep::Drive {
+                v_mps: self.params.creep_mps,
+                omega_radps: 0.0,
+            }
+        } else {
+            LocalizeStep::Drive {
+                v_mps: 0.0,
+                omega_radps: self.params.spin_radps,
+            }
+        }
+    }
+}
+
+/// The motion from `a` to `b`, in `a`'s frame.
+fn relative(a: Pose2, b: Pose2) -> Pose2 {
+    let (s, c) = a.theta_rad.sin_cos();
+    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
+    Pose2 {
+        x_m: c * dx + s * dy,
+        y_m: -s * dx + c * dy,
+        theta_rad: wrap_angle(b.theta_rad - a.theta_rad),
+    }
+}
+
+/// `d` applied at `p`.
+fn compose(p: Pose2, d: Pose2) -> Pose2 {
+    let (s, c) = p.theta_rad.sin_cos();
+    Pose2 {
+        x_m: p.x_m + c * d.x_m - s * d.y_m,
+        y_m: p.y_m + s * d.x_m + c * d.y_m,
+        theta_rad: wrap_angle(p.theta_rad + d.theta_rad),
+    }
+}

@@ -1,0 +1,205 @@
+//! Occupancy grid mapping with log-odds (Moravec & Elfes 1985; Thrun,
+//! Burgard & Fox, *Probabilistic Robotics*, ch. 9): each beam lowers the
+//! odds of the cells it crosses (free) and raises the odds of the cell it
+//! ends in (occupied); the sum over scans is thresholded into a trinary
+//! [`OccupancyGrid`] as map_saver writes it.
+
+use crate::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
+use crate::robot::Pose2;
+
+/// Tuning of the grid mapper. Defaults are GMapping-like.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OccupancyOptions {
+    pub resolution_m: f64,
+    /// Log-odds added for a hit and for a pass (ln(p/(1−p)) of p ≈ 0.7 and 0.4).
+    pub hit_log_odds: f32,
+    pub miss_log_odds: f32,
+    /// Clamp so that a changed world can be re-learnt.
+    pub min_log_odds: f32,
+    pub max_log_odds: f32,
+    /// Thresholds of map_saver's trinary output: occupied above p = 0.65,
+    /// free below p = 0.196.
+    pub occupied_p: f32,
+    pub free_p: f32,
+    /// Free space around the seen area.
+    pub margin_m: f64,
+    /// The grid never gets more cells than this a side: the resolution is
+    /// coarsened instead (a broken trajectory must not allocate gigabytes).
+    pub max_side_cells: usize,
+}
+
+impl Default for OccupancyOptions {
+    fn default() -> Self {
+        OccupancyOptions {
+            resolution_m: 0.05,
+            hit_log_odds: 0.85,
+            miss_log_odds: -0.4,
+            min_log_odds: -2.0,
+            max_log_odds: 3.5,
+            occupied_p: 0.65,
+            free_p: 0.196,
+            margin_m: 1.0,
+            max_side_cells: 8000,
+        }
+    }
+}
+
+/// A log-odds grid, row 0 at the bottom like [`OccupancyGrid`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogOddsGrid {
+    pub width: usize,
+    pub height: usize,
+    pub resolution_m: f64,
+    pub origin_x_m: f64,
+    pub origin_y_m: f64,
+    log_odds: Vec<f32>,
+    opts: OccupancyOptions,
+}
+
+impl LogOddsGrid {
+    /// A grid covering the box `[min, max]` (map frame) plus the margin.
+    pub fn covering(min: [f64; 2], max: [f64; 2], opts: &OccupancyOptions) -> LogOddsGrid {
+        let span = |a: f64, b: f64| {
+            if (b - a).is_finite() {
+                (b - a).max(0.0)
+            } else {
+                0.0
+            }
+        };
+        let (sx, sy) = (
+            span(min[0], max[0]) + 2.0 * opts.margin_m,
+            span(min[1], max[1]) + 2.0 * opts.margin_m,
+        );
+        let limit = opts.max_side_cells.max(1) as f64;
+        let resolution_m = opts.resolution_m.max(sx / limit).max(sy / limit).max(1e-3);
+        let width = ((sx / resolution_m).ceil() as usize).clamp(1, opts.max_side_cells.max(1));
+        let height = ((sy / resolution_m).ceil() as usize).clamp(1, opts.max_side_cells.max(1));
+        let origin = |a: f64| {
+            if a.is_finite() {
+                a - opts.margin_m
+            } else {
+                0.0
+            }
+        };
+        LogOddsGrid {
+            width,
+            height,
+            resolution_m,
+            origin_x_m: origin(min[0]),
+            origin_y_m: origin(min[1]),
+            log_odds: vec![0.0; width * height],
+            opts: *opts,
+        }
+    }
+
+    fn cell(&self, p: [f64; 2]) -> Option<(i64, i64)> {
+        let gx = ((p[0] - self.origin_x_m) / self.resolution_m).floor();
+        let gy = ((p[1] - self.origin_y_m) / self.resolution_m).floor();
+        (gx.is_finite() && gy.is_finite() && gx.abs() < 1e9 && gy.abs() < 1e9)
+            .then_some((gx as i64, gy as i64))
+    }
+
+    fn add(&mut self, cx: i64, cy: i64, delta: f32) {
+        if cx >= 0 && cy >= 0 && (cx as usize) < self.width && (cy as usize) < self.height {
+            let v = &mut self.log_odds[cy as usize * self.width + cx as usize];
+            *v = (*v + delta).clamp(self.opts.min_log_odds, self.opts.max_log_odds);
+        }
+    }
+
+    /// One beam from `from` to `to` (map frame): the cells crossed become
+    /// freer, the end cell more occupied when `hit`.
+    pub fn insert_ray(&mut self, from: [f64; 2], to: [f64; 2], hit: bool) {
+        let (Some((x0, y0)), Some((x1, y1))) = (self.cell(from), self.cell(to)) else {
+            return;
+        };
+        // Bresenham from the sensor cell to the end cell, end excluded.
+        let (dx, dy) = ((x1 - x0).abs(), -(y1 - y0).abs());
+        let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
+        let (mut x, mut y, mut err) = (x0, y0, dx + dy);
+        let steps = dx.max(-dy);
+        for _ in 0..steps {
+            self.add(x, y, self.opts.miss_log_odds);
+            let e2 = 2 * err;
+            if e2 >= dy {
+                err += dy;
+                x += sx;
+            }
+            if e2 <= dx {
+                err += dx;
+                y += sy;
+            }
+        }
+        if hit {
+            self.add(x1, y1, self.opts.hit_log_odds);
+        }
+    }
+
+    /// A scan's robot-frame end points, seen from `sensor` (robot frame), at `pose`.
+    pub fn insert_scan(&mut self, pose: Pose2, sensor: [f64; 2], points: &[[f64; 2]]) {
+        let (s, c) = pose.theta_rad.sin_cos();
+        let to_map = |p: [f64; 2]| {
+            [
+                pose.x_m + c * p[0] - s * p[1],
+                pose.y_m + s * p[0] + c * p[1],
+            ]
+        };
+        let origin = to_map(sensor);
+        for &p in points {
+            self.insert_ray(origin, to_map(p), true);
+        }
+    }
+
+    /// The trinary grid: 100 occupied, 0 free, −1 unknown.
+    pub fn to_grid(&self) -> OccupancyGrid {
+        let logit = |p: f32| (p / (1.0 - p)).ln();
+        let (occ, free) = (logit(self.opts.occupied_p), logit(self.opts.free_p));
+        let mut grid = OccupancyGrid::filled(self.width, self.height, self.resolution_m, UNKNOWN);
+        grid.origin_x_m = self.origin_x_m;
+        grid.origin_y_m = self.origin_y_m;
+        for (cell, &l) in grid.data.iter_mut().zip(&self.log_odds) {
+            *cell = if l > occ {
+                OCCUPIED
+            } else if l < free {
+                FREE
+            } else {
+                UNKNOWN
+            };
+        }
+        grid
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_clear_and_hit() {
+        let opts = OccupancyOptions {
+            margin_m: 0.0,
+            ..OccupancyOptions::default()
+        };
+        let mut g = LogOddsGrid::covering([0.0, 0.0], [2.0, 1.0], &opts);
+        for _ in 0..5 {
+            g.insert_ray([0.02, 0.52], [1.52, 0.52], true);
+        }
+        let grid = g.to_grid();
+        assert_eq!(grid.get(0, 10), Some(FREE));
+        assert_eq!(grid.get(29, 10), Some(FREE));
+        assert_eq!(grid.get(30, 10), Some(OCCUPIED));
+        assert_eq!(grid.get(31, 10), Some(UNKNOWN));
+        assert_eq!(grid.get(10, 0), Some(UNKNOWN));
+    }
+
+    #[test]
+    fn a_huge_extent_coarsens_instead_of_allocating() {
+        let g = LogOddsGrid::covering([0.0, 0.0], [1e6, 10.0], &OccupancyOptions::default());
+        assert!(g.width <= 8000 && g.resolution_m > 100.0);
+        let nan = LogOddsGrid::covering(
+            [f64::NAN, 0.0],
+            [1.0, f64::INFINITY],
+            &OccupancyOptions::default(),
+        );
+        assert!(nan.width >= 1 && nan.height >= 1);
+    }
+}
