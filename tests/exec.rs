@@ -116,13 +116,25 @@ fn test_course_stays_within_the_seed_requirement() {
 }
 
 #[test]
-fn plant_round_fails_clearly_until_localization_exists() {
-    let (r, rep, _) = exec("missions/plant.mis", "plant");
+fn plant_round_localizes_sweeps_and_stops_clearly_at_detect() {
+    let (r, rep, dir) = exec("missions/plant.mis", "plant");
     assert_eq!(r.code, 1);
     assert_eq!(rep["outcome"], "failed");
     let reason = rep["reason"].as_str().unwrap();
-    assert!(reason.contains("not available yet"), "{reason}");
-    assert_eq!(rep["steps"][0]["status"], "failed");
+    assert!(reason.contains("`detect` is not available yet"), "{reason}");
+    assert_eq!(rep["steps"][0]["status"], "done", "localize: {rep}");
+    assert_eq!(rep["steps"][1]["status"], "done", "sweep: {rep}");
+    // Global localization found the true pose (the robot did not know it).
+    let trace = std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
+    let loc: serde_json::Value = trace
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|e| e["event"] == "localized")
+        .expect("a localized event");
+    let (p, t) = (&loc["pose"], &loc["true"]);
+    let d = (p["x_m"].as_f64().unwrap() - t["x_m"].as_f64().unwrap())
+        .hypot(p["y_m"].as_f64().unwrap() - t["y_m"].as_f64().unwrap());
+    assert!(d < 0.1, "localized {d} m from the truth: {loc}");
 }
 
 /// A copy of the plant workspace whose world has some doors shut.
@@ -287,4 +299,78 @@ fn hall_sweep_drives_the_lanes_over_the_whole_hall() {
     let share = swept as f64 / floor as f64;
     println!("hall sweep: {:.1} % of the hall floor swept", 100.0 * share);
     assert!(share > 0.95, "swept {share}");
+}
+
+/// A 5 m × 4 m room with one corner cut off and a pillar, as a world with
+/// no map bundle: `map room` has to build the map the mission then uses.
+fn small_room_workspace() -> PathBuf {
+    use rover::map::{FREE, Map, OCCUPIED, OccupancyGrid};
+    let dir = temp_dir("map-room");
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    std::fs::create_dir_all(dir.join("missions")).unwrap();
+    let mut g = OccupancyGrid::filled(100, 80, 0.05, FREE);
+    let mut block = |x0: usize, y0: usize, x1: usize, y1: usize| {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                g.set(x, y, OCCUPIED);
+            }
+        }
+    };
+    block(0, 0, 100, 2);
+    block(0, 78, 100, 80);
+    block(0, 0, 2, 80);
+    block(98, 0, 100, 80);
+    block(70, 50, 100, 80);
+    block(30, 30, 38, 38);
+    Map::from_grid(g, "room.pgm")
+        .save(&dir.join("maps/room.yaml"))
+        .unwrap();
+    std::fs::write(
+        dir.join("maps/room.world.yaml"),
+        "layout: room.yaml\nseed: 3\nstart: { x_m: 1.0, y_m: 1.0, heading_deg: 0 }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("missions/explore.mis"),
+        "mission \"map a small room\" {\n  robot \"nexus-2wd\"\n  map room up to 6 m x 6 m save \"../maps/built.yaml\"\n  goto start\n}\n",
+    )
+    .unwrap();
+    dir
+}
+
+#[test]
+fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
+    let dir = small_room_workspace();
+    let out = dir.join("runs");
+    let r = rover_in(
+        &dir,
+        &[
+            "exec",
+            "missions/explore.mis",
+            "--sim",
+            "maps/room.world.yaml",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let rep = report(&run_dir(&out));
+    assert_eq!(rep["outcome"], "succeeded", "{rep}");
+    let room = &rep["mapped"][0];
+    let a = &room["agreement"];
+    let (agree, iou) = (
+        a["agreement"].as_f64().unwrap(),
+        a["free_iou"].as_f64().unwrap(),
+    );
+    println!(
+        "map room: {:.1} % of cells agree, free IoU {iou:.3}, {} scans, {} closures",
+        100.0 * agree,
+        room["scans"],
+        room["loop_closures"]
+    );
+    assert!(agree > 0.75 && iou > 0.85, "{a}");
+    // The saved bundle loads as a map, and `goto start` ran on it.
+    let built = rover::map::Map::load(&dir.join("maps/built.yaml")).expect("the map was saved");
+    assert!(built.grid.width_m() > 4.0 && built.grid.height_m() > 3.0);
+    assert_eq!(rep["steps"][1]["status"], "done", "{rep}");
 }

@@ -56,8 +56,8 @@ pub struct ExecContext<'a> {
     pub for_each_blocks: HashMap<String, (usize, String)>,
     /// The lidar saw something the map does not hold since the last check.
     pub obstacles_changed: bool,
-    /// While set (`map room`), the run loop leaves each scan in
-    /// `latest_scan` for the mapper instead of matching it to the bundle's map.
+    /// While set (`map room`, `localize`), the run loop leaves each scan in
+    /// `latest_scan` for the action instead of matching it to the bundle's map.
     pub mapping: bool,
     pub latest_scan: Option<crate::robot::LaserScan>,
     /// `map room` replaced the bundle: the run loop rebuilds what it derives from it.

@@ -128,10 +128,9 @@ impl Lowerer {
             Action::Log { message } => Node::action(Log {
                 message: message.clone(),
             }),
-            Action::Localize { .. } => Node::action(NotAvailable {
-                action: "localize",
-                needs: "the particle filter (the localization issue)",
-            }),
+            Action::Localize { near, tolerance_m } => {
+                Node::action(super::localize::Localize::new(near.clone(), *tolerance_m))
+            }
             Action::Sweep { spacing_m, zone } => {
                 Node::action(super::sweep::Sweep::new(*spacing_m, zone.clone()))
             }

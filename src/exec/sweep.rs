@@ -145,11 +145,18 @@ impl Sweep {
         let grid = &ctx.bundle.map.grid;
         let here = ctx.pose();
         let t = Self::traversable(ctx);
+        let mut tight = ctx.bundle.traversable.clone();
+        ctx.obstacles.apply(
+            &mut tight,
+            Footprint {
+                radius_m: ctx.profile.footprint_radius_m,
+            },
+        );
         ctx.obstacles_changed = false;
         self.mark_blocked(ctx, &t);
         let Some(from) = grid
             .world_to_cell(here.x_m, here.y_m)
-            .and_then(|c| nearest_free(&t, c))
+            .filter(|&c| nearest_free(&t, c).is_some() || nearest_free(&tight, c).is_some())
         else {
             return self.fail(
                 ctx,
@@ -170,12 +177,17 @@ impl Sweep {
                 return self.finish(ctx);
             }
             let (x, y) = self.route[i];
-            let reachable = grid
-                .world_to_cell(x, y)
-                .filter(|&(cx, cy)| t.is_free(cx, cy))
-                .and_then(|to| grid_astar(&t, from, to));
-            if let Some(p) = reachable {
-                let turns: Vec<(f64, f64)> = shortcut(&t, &p.cells)
+            // With the clearance margin where there is room, else (a gap
+            // between obstacles it found) with the bare footprint, as goto.
+            let reachable = grid.world_to_cell(x, y).and_then(|to| {
+                [&t, &tight].into_iter().find_map(|t| {
+                    let start = nearest_free(t, from)?;
+                    let p = t.is_free(to.0, to.1).then(|| grid_astar(t, start, to))??;
+                    Some(shortcut(t, &p.cells))
+                })
+            });
+            if let Some(cells) = reachable {
+                let turns: Vec<(f64, f64)> = cells
                     .iter()
                     .map(|&(cx, cy)| grid.cell_to_world(cx, cy))
                     .collect();
@@ -184,7 +196,14 @@ impl Sweep {
             i += skip_points;
         };
         if i > self.rejoin {
-            self.skipped_m += path_length(&self.route[self.rejoin..=i]);
+            let skipped = path_length(&self.route[self.rejoin..=i]);
+            self.skipped_m += skipped;
+            let t = ctx.robot.now_s();
+            ctx.run.trace(&serde_json::json!({
+                "t": t, "event": "sweep_skip", "from": self.route[self.rejoin],
+                "to": self.route[i], "length_m": skipped,
+                "obstacle_cells": ctx.obstacles.count(),
+            }));
         }
         self.rejoin = i;
         let leg_end = (i..self.route.len())
