@@ -34,6 +34,9 @@ const LOOK_ROUND_RAD: f64 = std::f64::consts::TAU;
 /// Keyframe and submap settings while exploring (see `on_start`). Not in the seed.
 const EXPLORE_KEYFRAME_ANGLE_RAD: f64 = 0.5;
 const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
+const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
+const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
+const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
 /// Back-off after a bumper contact (as goto's).
 const BACK_OFF_S: f64 = 1.5;
 
@@ -236,6 +239,9 @@ impl MapRoom {
         let params = ExploreParams {
             bounds_m: Some(self.bounds(grid)),
             exclude_m: self.excluded.clone(),
+            // Half a metre of frontier: smaller ones are gaps between
+            // beams and scan noise, which a 10 m room has hundreds of.
+            min_frontier_cells: 10,
             ..ExploreParams::new(radius)
         };
         let frontiers = reachable_frontiers(grid, from, &params);
@@ -256,12 +262,8 @@ impl MapRoom {
         }
         let points = densify(&points, PATH_STEP_M);
         if points.len() < 2 {
-            // Standing at the goal already: look round from here, once.
+            // Standing at the goal already, and it still faces unknown space.
             self.excluded.push(goal_m);
-            self.state = State::LookRound {
-                turned_rad: 0.0,
-                last_heading_rad: pose.theta_rad,
-            };
             return Status::Running;
         }
         let params = FollowerParams {
@@ -292,13 +294,13 @@ impl MapRoom {
         self.map_scan(ctx);
         let now = ctx.robot.now_s();
         if now - self.started_s > MAX_EXPLORE_S {
-            return self.fail(
-                ctx,
-                format!(
-                    "map room: still frontiers left after {} min of exploring",
-                    MAX_EXPLORE_S / 60.0
-                ),
-            );
+            // Keep what was mapped: save it, then fail.
+            self.finish(ctx);
+            self.reason = Some(format!(
+                "map room: still frontiers left after {} min of exploring (the partial map was saved)",
+                MAX_EXPLORE_S / 60.0
+            ));
+            return Status::Failure;
         }
         let pose = ctx.pose();
         if ctx.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
@@ -359,9 +361,12 @@ impl MapRoom {
                 }
                 if cmd.done {
                     // The lidar sees 240° ahead: no need to spin at every
-                    // goal (spins are where the heading drifts).
+                    // goal (spins are where the heading drifts). A frontier
+                    // still there once the robot stood at it cannot be
+                    // cleared from there (a shadow, a gap): not again.
                     ctx.stop();
                     self.goals_reached += 1;
+                    self.excluded.push(*goal_m);
                     self.state = State::Choose;
                     return Status::Running;
                 }
@@ -499,6 +504,12 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         let opts = MapperOptions {
             keyframe_angle_rad: EXPLORE_KEYFRAME_ANGLE_RAD,
             submap_keyframes: EXPLORE_SUBMAP_KEYFRAMES,
+            submap_nearby_m: EXPLORE_SUBMAP_NEARBY_M,
+            // At 10 scans a second and ≤ 3 km/h the robot moves ≤ 9 cm a
+            // scan: a bigger correction is a wrong match (often right after
+            // a bumper contact, when the wheels slip).
+            max_correction_m: EXPLORE_MAX_CORRECTION_M,
+            max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
             ..MapperOptions::default()
         };
         self.mapper = Some(Box::new(Mapper::new(opts)));

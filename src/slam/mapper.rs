@@ -51,6 +51,11 @@ pub struct MapperOptions {
     pub keyframe_angle_rad: f64,
     /// Keyframes whose points make the submap.
     pub submap_keyframes: usize,
+    /// Also older keyframes within this distance of the robot (up to
+    /// `submap_keyframes` more, nearest first): matching against what was
+    /// seen here before keeps a robot that turns and returns a lot (an
+    /// exploring one) from drifting. 0 turns it off (the logs' default).
+    pub submap_nearby_m: f64,
     /// A match is trusted when this share of points found a wall...
     pub min_inlier_fraction: f64,
     /// ...and it moved the prediction by less than this.
@@ -78,6 +83,7 @@ impl Default for MapperOptions {
             keyframe_distance_m: 0.3,
             keyframe_angle_rad: 10f64.to_radians(),
             submap_keyframes: 10,
+            submap_nearby_m: 0.0,
             min_inlier_fraction: 0.3,
             max_correction_m: 1.0,
             max_correction_rad: 0.5,
@@ -361,7 +367,25 @@ impl Mapper {
     fn rebuild_submap(&mut self) {
         let n = self.keyframes.len();
         let from = n.saturating_sub(self.opts.submap_keyframes);
-        let points: Vec<ScanPoint> = (from..n)
+        let mut chosen: Vec<usize> = (from..n).collect();
+        if self.opts.submap_nearby_m > 0.0 && n > 0 {
+            let here = self.graph.nodes[n - 1].pose;
+            let mut near: Vec<(f64, usize)> = (0..from)
+                .map(|i| {
+                    let p = self.graph.nodes[i].pose;
+                    ((p.x_m - here.x_m).hypot(p.y_m - here.y_m), i)
+                })
+                .filter(|&(d, _)| d < self.opts.submap_nearby_m)
+                .collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            chosen.extend(
+                near.iter()
+                    .take(self.opts.submap_keyframes)
+                    .map(|&(_, i)| i),
+            );
+        }
+        let points: Vec<ScanPoint> = chosen
+            .into_iter()
             .flat_map(|i| {
                 let p = self.graph.nodes[i].pose;
                 self.keyframes[i]
