@@ -103,6 +103,9 @@ enum Command {
         /// Write `timestamp x y theta` per scan.
         #[arg(long, value_name = "POSES.txt")]
         poses: Option<PathBuf>,
+        /// Write the keyframe pose graph (after optimisation) as g2o.
+        #[arg(long, value_name = "GRAPH.g2o")]
+        graph: Option<PathBuf>,
         /// Write a picture of the map and the trajectory.
         #[arg(long, value_name = "OUT.png")]
         png: Option<PathBuf>,
@@ -278,6 +281,7 @@ pub fn main() -> ExitCode {
             log,
             out,
             poses,
+            graph,
             png,
             optimize,
             score,
@@ -294,6 +298,7 @@ pub fn main() -> ExitCode {
                 log,
                 out,
                 poses,
+                graph,
                 png,
                 prior,
                 icp,

@@ -410,3 +410,55 @@ fn mit_csail_map_has_a_sane_extent_and_consistent_closures() {
     let mean = r.closure_after_m.iter().sum::<f64>() / r.closure_after_m.len() as f64;
     assert!(mean < 0.05, "closure residual {mean} m");
 }
+
+#[test]
+fn the_slam_pose_graph_is_written_as_g2o_and_optimises_back() {
+    let dir = temp_dir("graph");
+    let graph = dir.join("exp1.g2o");
+    let run = |args: &[&std::ffi::OsStr]| {
+        Command::new(env!("CARGO_BIN_EXE_rover"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let log = data("hokuyo_urg04lx/breezyslam_exp1.dat");
+    let out = run(&[
+        "slam".as_ref(),
+        log.as_os_str(),
+        "--graph".as_ref(),
+        graph.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&graph).unwrap();
+    let parsed = rover::slam::g2o::parse(&text).expect("rover's own g2o parses");
+    assert!(
+        parsed.graph.nodes.len() > 100,
+        "{} keyframes",
+        parsed.graph.nodes.len()
+    );
+    // Written before optimisation: the optimiser has work to do.
+    let opt = dir.join("exp1-opt.g2o");
+    let out = run(&[
+        "slam".as_ref(),
+        "--optimize".as_ref(),
+        graph.as_os_str(),
+        "--out".as_ref(),
+        opt.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (before, after) = (
+        r["initial_chi2"].as_f64().unwrap(),
+        r["final_chi2"].as_f64().unwrap(),
+    );
+    assert!(after < before, "{r}");
+}

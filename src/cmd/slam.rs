@@ -20,6 +20,8 @@ pub struct SlamArgs {
     pub log: PathBuf,
     pub out: Option<PathBuf>,
     pub poses: Option<PathBuf>,
+    /// The keyframe pose graph, as g2o.
+    pub graph: Option<PathBuf>,
     pub png: Option<PathBuf>,
     /// `odometry`, `constant-velocity` or `zero` (see [`MotionPrior`]).
     pub prior: String,
@@ -217,6 +219,13 @@ pub fn run_log(args: SlamArgs) -> Outcome {
             return Outcome::IoError;
         }
     }
+    if let Some(path) = &args.graph {
+        let text = crate::slam::g2o::to_string(&unoptimised(&r.mapper.graph));
+        if let Err(e) = crate::cli::write_atomically(path, text.as_bytes()) {
+            eprintln!("error: {}: cannot write the graph: {e}", path.display());
+            return Outcome::IoError;
+        }
+    }
     if let Some(path) = &args.png {
         if let Err(e) = picture(&r).save(path) {
             eprintln!("error: {}: cannot write the picture: {e}", path.display());
@@ -342,4 +351,17 @@ fn picture(r: &Replay) -> Picture {
         }
     }
     pic
+}
+
+/// The graph as a back end receives it: nodes at the chain of scan-matched
+/// steps (no loop closure applied), every edge kept. This is what
+/// `rover slam --optimize` and GTSAM are benchmarked on.
+fn unoptimised(graph: &crate::slam::pose_graph::PoseGraph) -> crate::slam::pose_graph::PoseGraph {
+    let mut g = graph.clone();
+    for k in 1..g.nodes.len() {
+        if let Some(e) = graph.edges.iter().find(|e| e.from == k - 1 && e.to == k) {
+            g.nodes[k].pose = crate::slam::se2::compose(g.nodes[k - 1].pose, e.measurement);
+        }
+    }
+    g
 }
