@@ -2,10 +2,10 @@
 //! running / halted) and ticked at the control rate. An action whose module
 //! is not built yet fails with "not available yet" instead of pretending.
 
-use super::context::ExecContext;
+use super::context::{BACK_OFF_S, ExecContext};
 use super::record::Reading;
 use crate::bt::{Action, Status};
-use crate::control::follower::{FollowerParams, PathFollower, cross_track_error_m};
+use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
 use crate::mission::check::CLEARANCE_MARGIN_M;
 use crate::mission::plan::{BleTarget, Goal};
@@ -18,10 +18,6 @@ pub(super) const PATH_STEP_M: f64 = 0.1;
 const STUCK_AFTER_S: f64 = 20.0;
 /// Bumper contacts a goto survives (each one backs off and re-plans). Not in the seed.
 const MAX_BUMPS: u32 = 3;
-/// Size of the obstacle a bumper contact puts in the obstacle layer. Not in the seed.
-const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
-/// How long to reverse after a contact, at the slowest reliable speed (≈ 0.2 m). Not in the seed.
-const BACK_OFF_S: f64 = 1.5;
 /// Heading tolerance when a goto asks for a final heading. Not in the seed.
 const HEADING_TOLERANCE_RAD: f64 = 3.0 * std::f64::consts::PI / 180.0;
 
@@ -200,13 +196,7 @@ impl Goto {
             Ok(p) => p,
             Err(e) => return self.fail(ctx, e),
         };
-        let params = FollowerParams {
-            max_wheel_speed_mps: ctx.speed_limit_mps.min(ctx.profile.max_speed_mps()),
-            wheel_base_m: ctx.profile.wheel_base_m,
-            waypoint_threshold_m: ctx.profile.control.waypoint_threshold_m,
-            nominal_period_s: ctx.control_dt_s,
-            ..FollowerParams::default()
-        };
+        let params = ctx.follower_params();
         let remaining = path_length(&path);
         let now = ctx.robot.now_s();
         let follower = match PathFollower::new(path, params) {
@@ -244,16 +234,7 @@ impl Goto {
                     ),
                 );
             }
-            let ahead = ctx.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
-            let (bx, by) = (
-                pose.x_m + ahead * pose.theta_rad.cos(),
-                pose.y_m + ahead * pose.theta_rad.sin(),
-            );
-            ctx.obstacles
-                .mark_disc(&ctx.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
-            ctx.run
-                .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
-            ctx.stop();
+            ctx.mark_bump();
             self.state = GotoState::BackingOff {
                 until_s: now + BACK_OFF_S,
             };
@@ -265,8 +246,7 @@ impl Goto {
                 if now >= *until_s {
                     Next::Replan
                 } else {
-                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
-                    ctx.drive(-v, -v);
+                    ctx.back_off();
                     Next::Continue
                 }
             }
@@ -277,16 +257,7 @@ impl Goto {
                 progress_at_s,
             } => {
                 let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
-                // Where there is ground truth (the simulator), the error that
-                // counts is the true robot's distance from the planned path.
-                let xte = match ctx.true_pose() {
-                    Some(t) => cross_track_error_m(follower.path(), t.x_m, t.y_m),
-                    None => cmd.cross_track_error_m,
-                };
-                if xte.is_finite() {
-                    ctx.cross_track_error_m = xte;
-                    ctx.max_cross_track_error_m = ctx.max_cross_track_error_m.max(xte);
-                }
+                ctx.record_cross_track(follower.path(), cmd.cross_track_error_m);
                 let remaining =
                     ((target.0 - pose.x_m).powi(2) + (target.1 - pose.y_m).powi(2)).sqrt();
                 if remaining < *best_remaining_m - 0.05 {

@@ -14,6 +14,10 @@ use std::collections::HashMap;
 
 /// The blackboard key of the sensor a `for each sensor` is at.
 pub const CURRENT_SENSOR: &str = "sensor";
+/// Size of the obstacle a bumper contact puts in the obstacle layer. Not in the seed.
+pub const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
+/// How long to reverse after a contact, at the slowest reliable speed (≈ 0.2 m). Not in the seed.
+pub const BACK_OFF_S: f64 = 1.5;
 
 pub struct ExecContext<'a> {
     pub robot: &'a mut dyn Robot,
@@ -74,6 +78,53 @@ pub struct ExecContext<'a> {
 impl ExecContext<'_> {
     pub fn pose(&self) -> Pose2 {
         self.odometry.pose()
+    }
+
+    /// The path follower's settings for this robot and mission speed.
+    pub fn follower_params(&self) -> crate::control::follower::FollowerParams {
+        crate::control::follower::FollowerParams {
+            max_wheel_speed_mps: self.speed_limit_mps.min(self.profile.max_speed_mps()),
+            wheel_base_m: self.profile.wheel_base_m,
+            waypoint_threshold_m: self.profile.control.waypoint_threshold_m,
+            nominal_period_s: self.control_dt_s,
+            ..Default::default()
+        }
+    }
+
+    /// Note the cross-track error of this control period: where there is
+    /// ground truth (the simulator), the true robot's distance from the
+    /// planned path, else the follower's own figure.
+    pub fn record_cross_track(&mut self, path: &[(f64, f64)], follower_xte_m: f64) {
+        let xte = match self.true_pose() {
+            Some(t) => crate::control::follower::cross_track_error_m(path, t.x_m, t.y_m),
+            None => follower_xte_m,
+        };
+        if xte.is_finite() {
+            self.cross_track_error_m = xte;
+            self.max_cross_track_error_m = self.max_cross_track_error_m.max(xte);
+        }
+    }
+
+    /// A bumper contact: something the lidar cannot see (lower than its
+    /// scan plane) is just ahead. Stop, put it in the obstacle layer, trace it.
+    pub fn mark_bump(&mut self) {
+        let (pose, now) = (self.pose(), self.robot.now_s());
+        let ahead = self.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
+        let (bx, by) = (
+            pose.x_m + ahead * pose.theta_rad.cos(),
+            pose.y_m + ahead * pose.theta_rad.sin(),
+        );
+        self.obstacles
+            .mark_disc(&self.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
+        self.run
+            .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
+        self.stop();
+    }
+
+    /// Reverse at the slowest speed the wheel PIDs hold.
+    pub fn back_off(&mut self) {
+        let v = self.profile.min_reliable_speed_kmh / 3.6;
+        self.drive(-v, -v);
     }
 
     /// Ground truth in the estimate's frame (the simulator only).

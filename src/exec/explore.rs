@@ -7,9 +7,9 @@
 //! In the simulator the map is scored against the true layout.
 
 use super::actions::{PATH_STEP_M, nearest_free};
-use super::context::ExecContext;
+use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
-use crate::control::follower::{FollowerParams, PathFollower};
+use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
 use crate::map::{Map, OccupancyGrid};
 use crate::mission::check::Bundle;
@@ -37,8 +37,6 @@ const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
 const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
-/// Back-off after a bumper contact (as goto's).
-const BACK_OFF_S: f64 = 1.5;
 
 type Ctx<'a> = ExecContext<'a>;
 
@@ -266,13 +264,7 @@ impl MapRoom {
             self.excluded.push(goal_m);
             return Status::Running;
         }
-        let params = FollowerParams {
-            max_wheel_speed_mps: ctx.speed_limit_mps.min(ctx.profile.max_speed_mps()),
-            wheel_base_m: ctx.profile.wheel_base_m,
-            waypoint_threshold_m: ctx.profile.control.waypoint_threshold_m,
-            nominal_period_s: ctx.control_dt_s,
-            ..FollowerParams::default()
-        };
+        let params = ctx.follower_params();
         let now = ctx.robot.now_s();
         match PathFollower::new(points, params) {
             Ok(follower) => {
@@ -324,8 +316,7 @@ impl MapRoom {
                     ctx.stop();
                     self.state = State::Choose;
                 } else {
-                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
-                    ctx.drive(-v, -v);
+                    ctx.back_off();
                 }
                 Status::Running
             }

@@ -7,9 +7,9 @@
 //! issue): until it exists, a sweep only drives, and says so in the run log.
 
 use super::actions::{PATH_STEP_M, nearest_free, path_length};
-use super::context::ExecContext;
+use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
-use crate::control::follower::{FollowerParams, PathFollower, cross_track_error_m};
+use crate::control::follower::PathFollower;
 use crate::plan::coverage::{CoverageParams, plan_coverage};
 use crate::plan::{Footprint, Traversability, densify, grid_astar, shortcut};
 
@@ -17,9 +17,6 @@ use crate::plan::{Footprint, Traversability, densify, grid_astar, shortcut};
 const STUCK_AFTER_S: f64 = 20.0;
 /// Bumper contacts a sweep survives before it gives up. Not in the seed.
 const MAX_BUMPS: u32 = 10;
-/// Same as goto's: the obstacle a contact leaves, and the back-off time.
-const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
-const BACK_OFF_S: f64 = 1.5;
 /// When the lanes ahead are blocked, rejoin them at least this far on. Not in the seed.
 const SKIP_M: f64 = 0.5;
 
@@ -221,13 +218,7 @@ impl Sweep {
             self.rejoin = leg_end;
             return self.start_leg(ctx);
         }
-        let params = FollowerParams {
-            max_wheel_speed_mps: ctx.speed_limit_mps.min(ctx.profile.max_speed_mps()),
-            wheel_base_m: ctx.profile.wheel_base_m,
-            waypoint_threshold_m: ctx.profile.control.waypoint_threshold_m,
-            nominal_period_s: ctx.control_dt_s,
-            ..FollowerParams::default()
-        };
+        let params = ctx.follower_params();
         match PathFollower::new(path, params) {
             Ok(f) => {
                 self.state = State::Following {
@@ -256,16 +247,7 @@ impl Sweep {
                     ),
                 );
             }
-            let ahead = ctx.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
-            let (bx, by) = (
-                pose.x_m + ahead * pose.theta_rad.cos(),
-                pose.y_m + ahead * pose.theta_rad.sin(),
-            );
-            ctx.obstacles
-                .mark_disc(&ctx.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
-            ctx.run
-                .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
-            ctx.stop();
+            ctx.mark_bump();
             self.state = State::BackingOff {
                 until_s: now + BACK_OFF_S,
             };
@@ -278,8 +260,7 @@ impl Sweep {
                     ctx.stop();
                     self.start_leg(ctx)
                 } else {
-                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
-                    ctx.drive(-v, -v);
+                    ctx.back_off();
                     Status::Running
                 }
             }
@@ -290,14 +271,7 @@ impl Sweep {
                 progress_at_s,
             } => {
                 let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
-                let xte = match ctx.true_pose() {
-                    Some(t) => cross_track_error_m(follower.path(), t.x_m, t.y_m),
-                    None => cmd.cross_track_error_m,
-                };
-                if xte.is_finite() {
-                    ctx.cross_track_error_m = xte;
-                    ctx.max_cross_track_error_m = ctx.max_cross_track_error_m.max(xte);
-                }
+                ctx.record_cross_track(follower.path(), cmd.cross_track_error_m);
                 let at = follower.target_index();
                 let on_route = at.saturating_sub(*approach_len) + self.rejoin;
                 if at >= *approach_len && on_route > self.reached {
