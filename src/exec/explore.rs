@@ -19,7 +19,6 @@ use crate::plan::{densify, grid_astar, shortcut};
 use crate::robot::Pose2;
 use crate::slam::mapper::{Mapper, MapperOptions};
 use crate::slam::occupancy::LogOddsGrid;
-use crate::slam::preprocess::preprocess;
 use crate::slam::se2::{compose, relative};
 use std::path::PathBuf;
 
@@ -70,8 +69,6 @@ pub struct MapRoom {
     /// The map while exploring: each scan cast at its pose as it comes;
     /// recast from all scans after a loop closure moves the poses.
     live: Option<LogOddsGrid>,
-    /// Every scan's points (robot frame), for the recast.
-    scan_points: Vec<Vec<[f64; 2]>>,
     recast: bool,
     excluded: Vec<(f64, f64)>,
     goals_reached: usize,
@@ -110,7 +107,6 @@ impl MapRoom {
             truth_origin: None,
             map: None,
             live: None,
-            scan_points: Vec::new(),
             recast: false,
             excluded: Vec::new(),
             goals_reached: 0,
@@ -142,26 +138,19 @@ impl MapRoom {
         let pose = mapper.pose();
         ctx.odometry.reset_to(pose);
         self.last_set = ctx.pose();
-        let points = preprocess(&scan, &mapper.options().preprocess).all;
-        let mount = mapper.options().preprocess.mount;
         if report.closures_accepted > 0 {
             self.recast = true;
         } else if let Some(live) = self.live.as_mut() {
-            live.insert_scan(pose, [mount.x_m, mount.y_m], &points);
+            mapper.cast_last(live);
         }
-        self.scan_points.push(points);
     }
 
     fn rebuild(&mut self) {
         let Some(mapper) = &self.mapper else { return };
-        let opts = mapper.options();
-        let mount = [opts.preprocess.mount.x_m, opts.preprocess.mount.y_m];
         if self.recast || self.live.is_none() {
             let (w, h) = (self.max_width_m, self.max_height_m);
-            let mut live = LogOddsGrid::covering([-w, -h], [w, h], &opts.occupancy);
-            for (pose, points) in mapper.trajectory().iter().zip(&self.scan_points) {
-                live.insert_scan(*pose, mount, points);
-            }
+            let mut live = LogOddsGrid::covering([-w, -h], [w, h], &mapper.options().occupancy);
+            mapper.cast_all(&mut live);
             self.live = Some(live);
             self.recast = false;
         }
@@ -506,7 +495,6 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         self.mapper = Some(Box::new(Mapper::new(opts)));
         self.map = None;
         self.live = None;
-        self.scan_points.clear();
         self.recast = false;
         self.excluded.clear();
         self.goals_reached = 0;

@@ -449,6 +449,38 @@ impl Mapper {
         self.keyframes.len()
     }
 
+    /// Ray-casts every scan at its trajectory pose into `grid`.
+    pub fn cast_all(&self, grid: &mut LogOddsGrid) {
+        self.cast_scans(grid, self.scans.iter().zip(self.trajectory()));
+    }
+
+    /// Ray-casts the latest scan at the current pose into `grid` (a map kept
+    /// up to date scan by scan, until a loop closure moves the poses).
+    pub fn cast_last(&self, grid: &mut LogOddsGrid) {
+        self.cast_scans(grid, self.scans.last().map(|s| (s, self.pose())));
+    }
+
+    fn cast_scans<'a>(
+        &self,
+        grid: &mut LogOddsGrid,
+        scans: impl IntoIterator<Item = (&'a ScanRecord, Pose2)>,
+    ) {
+        let sensor = [
+            self.opts.preprocess.mount.x_m,
+            self.opts.preprocess.mount.y_m,
+        ];
+        let mut buf: Vec<[f64; 2]> = Vec::new();
+        for (scan, pose) in scans {
+            buf.clear();
+            buf.extend(
+                scan.points
+                    .iter()
+                    .map(|p| [f64::from(p[0]), f64::from(p[1])]),
+            );
+            grid.insert_scan(pose, sensor, &buf);
+        }
+    }
+
     /// Ray-casts every scan at its trajectory pose into a log-odds grid.
     pub fn build_map(&self) -> OccupancyGrid {
         let poses = self.trajectory();
@@ -466,20 +498,7 @@ impl Mapper {
             }
         }
         let mut grid = LogOddsGrid::covering(lo, hi, &self.opts.occupancy);
-        let sensor = [
-            self.opts.preprocess.mount.x_m,
-            self.opts.preprocess.mount.y_m,
-        ];
-        let mut buf: Vec<[f64; 2]> = Vec::new();
-        for (scan, &pose) in self.scans.iter().zip(&poses) {
-            buf.clear();
-            buf.extend(
-                scan.points
-                    .iter()
-                    .map(|p| [f64::from(p[0]), f64::from(p[1])]),
-            );
-            grid.insert_scan(pose, sensor, &buf);
-        }
+        self.cast_scans(&mut grid, self.scans.iter().zip(poses));
         grid.to_grid()
     }
 }
