@@ -464,6 +464,11 @@ fn free_centre(g: &OccupancyGrid) -> (f64, f64) {
 
 #[derive(Debug, Clone, Copy)]
 struct RunResult {
+    // Both read through `Debug` in the report of failed runs.
+    #[allow(dead_code)]
+    start: Pose2,
+    #[allow(dead_code)]
+    seed: u64,
     /// Sim time from start to `Done`, if it came within the limit.
     done_after_s: Option<f64>,
     error_m: f64,
@@ -576,6 +581,8 @@ fn localize_once(s: &Scenario, start: Pose2, seed: u64, limit_s: f64) -> RunResu
     let t0 = sim.now_s();
     let mut truth_at_scan = start;
     let mut out = RunResult {
+        start,
+        seed,
         done_after_s: None,
         error_m: f64::INFINITY,
         error_deg: f64::INFINITY,
@@ -746,8 +753,16 @@ fn global_localization_in_the_square_room_says_it_is_ambiguous() {
 #[test]
 #[ignore = "the 50-pose figure: run with --release -- --ignored --nocapture"]
 fn global_localization_success_rate_over_50_random_starts() {
-    let plant = figure("plant", 50, 1000, 10.0);
-    plant.report("plant (50 poses)");
+    // ROVER_PF_POSES / ROVER_PF_SEED vary the plant's sample.
+    let var = |name: &str, default: u64| {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let poses = var("ROVER_PF_POSES", 50) as usize;
+    let plant = figure("plant", poses, var("ROVER_PF_SEED", 1000), 10.0);
+    plant.report(&format!("plant ({poses} poses)"));
     let room = figure("test-room", 50, 2000, 10.0);
     room.report("test-room (50 poses)");
 }

@@ -5,6 +5,7 @@
 //! `laser_max_beams`: evenly spaced beams, since neighbours say nearly the
 //! same and the likelihood model treats them as independent).
 
+use super::beam_check::Ray;
 use crate::profile::RobotProfile;
 use crate::robot::LaserScan;
 
@@ -47,6 +48,35 @@ impl BeamSelector {
             .collect()
     }
 
+    /// Every beam with what it says, for [`super::beam_check`]: a usable
+    /// reading, or `None` for a 0 (no echo) or a reading past the reliable
+    /// range (a wall farther than that). Other error codes and NaN say
+    /// nothing and are skipped.
+    pub fn rays(&self, scan: &LaserScan) -> Vec<Ray> {
+        if !(scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite()) {
+            return Vec::new();
+        }
+        scan.ranges_m
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &r)| {
+                let r = f64::from(r);
+                let range_m = if r == 0.0 || r > self.max_range_m {
+                    None
+                } else if r >= self.min_range_m {
+                    Some(r)
+                } else {
+                    return None;
+                };
+                Some(Ray {
+                    origin: (self.mount_forward_m, 0.0),
+                    angle_rad: scan.angle_min_rad + i as f64 * scan.angle_step_rad,
+                    range_m,
+                })
+            })
+            .collect()
+    }
+
     /// The smallest reading (any range up to the sensor's maximum) within
     /// `half_angle_rad` of straight ahead, measured from the robot's
     /// centre; `None` when that cone holds no return.
@@ -69,7 +99,7 @@ impl BeamSelector {
 
 /// At most `max` points, evenly spaced through `points` (all of them when
 /// there are fewer).
-pub fn subsample(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+pub fn subsample<T: Copy>(points: &[T], max: usize) -> Vec<T> {
     if points.len() <= max {
         return points.to_vec();
     }

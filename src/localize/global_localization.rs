@@ -16,9 +16,15 @@
 //!    candidates too.
 //! 4. **Check for rivals** once the estimate has stayed converged for
 //!    `stable_updates` steps: the filter is overconfident by design, so the
-//!    recent panorama is scan-matched at every other candidate; if one fits
-//!    about as well, the place is ambiguous within sensor range: re-seed
-//!    around all of them and creep `explore_m` on before judging again.
+//!    recent panorama is scan-matched at the estimate, at every hypothesis
+//!    still open and at every template-matching candidate, and each place
+//!    is scored by a beam model ([`BeamCheck`]: do the beams stop where the
+//!    map's walls are?). If another place scores about as well, it is
+//!    ambiguous within sensor range: the places not clearly worse stay open
+//!    as hypotheses (carried by odometry), the filter is re-seeded around
+//!    them, and the robot creeps `explore_m` on before judging again. If
+//!    even the best place explains the sweep poorly (`min_agreement`), the
+//!    truth may be none of them: uniform particles go back in.
 //! 5. **Done** when no rival is left; from then on
 //!    [`GlobalLocalization::track`] keeps the pose.
 //! 6. **Failed** when `timeout_s` passes first, with the modes the belief
@@ -27,6 +33,7 @@
 //! `step` after `Done` keeps answering `Done` (with the tracked estimate);
 //! [`GlobalLocalization::restart`] starts over.
 
+use super::beam_check::{BeamCheck, Ray};
 use super::beams::{BeamSelector, subsample};
 use super::odometry::wrap_angle;
 use super::particle_filter::{Estimate, ParticleFilter, ParticleFilterParams};
@@ -42,8 +49,16 @@ const MIN_MODE_WEIGHT: f64 = 0.05;
 
 /// 10 s of scans at 10 Hz: older ones carry too much odometry drift.
 const MAX_SWEEP_SCANS: usize = 100;
-/// Points of the sweep that rival poses are judged on.
+/// Points of the sweep that rival poses are refined on, and beams they are judged on.
 const RIVAL_POINTS: usize = 400;
+const RIVAL_BEAMS_PER_SCAN: usize = 24;
+/// The filter's estimate is the fix when it is this close to the
+/// scan-matched place: well inside the 10 cm / 3° the issue asks.
+const FIX_AGREES_M: f64 = 0.05;
+const FIX_AGREES_RAD: f64 = 0.017;
+/// A return within this of the cast range agrees: 2 cells, past the ±1 %
+/// range noise (DESIGN.md §2) and a little odometry drift in the sweep.
+const BEAM_TOLERANCE_M: f64 = 0.1;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocalizeParams {
@@ -82,6 +97,13 @@ pub struct LocalizeParams {
     /// Another pose whose sweep fit is within this share of beams of the
     /// estimate's, and farther than the separation, makes it ambiguous.
     pub rival_fit_margin: f64,
+    /// While ambiguous, hypotheses this far below the best are dropped.
+    pub keep_fit_margin: f64,
+    /// A place is only taken when at least this share of the sweep's beams
+    /// agree with the map from it ([`BeamCheck`]); true places scored
+    /// 0.87–0.96 in the plant, a wrong one the template match alone
+    /// proposed 0.82.
+    pub min_agreement: f64,
     pub rival_separation_m: f64,
     pub rival_separation_rad: f64,
     pub rival_check_interval_s: f64,
@@ -109,6 +131,8 @@ impl Default for LocalizeParams {
             panorama_turn_rad: 130f64.to_radians(),
             panorama_points_per_scan: 120,
             rival_fit_margin: 0.03,
+            keep_fit_margin: 0.1,
+            min_agreement: 0.85,
             rival_separation_m: 0.3,
             rival_separation_rad: 10f64.to_radians(),
             rival_check_interval_s: 0.5,
@@ -198,8 +222,11 @@ pub struct GlobalLocalization {
     estimate_odom: Option<Pose2>,
     proposals_at_s: f64,
     failure: Option<LocalizeFailure>,
-    /// Scans since the start (odometry pose, robot-frame points) for the panorama.
-    sweep: Vec<(Pose2, Vec<(f64, f64)>)>,
+    /// Scans since the start for the panorama: odometry pose, robot-frame
+    /// points, and beams for the rival check.
+    sweep: Vec<(Pose2, Vec<(f64, f64)>, Vec<Ray>)>,
+    last_rays: Vec<Ray>,
+    beam_check: BeamCheck,
     /// Rotation the odometry has seen since the start, radians.
     turned_rad: f64,
     /// Path length the odometry has seen since the start, metres.
@@ -209,6 +236,9 @@ pub struct GlobalLocalization {
     /// While ambiguous: drive on until `travelled_m` reaches this.
     explore_until_m: f64,
     rivals_checked_s: f64,
+    /// While ambiguous: the places still in question, each as the map pose
+    /// of the odometry origin (so odometry carries them all alike).
+    hypotheses: Vec<Pose2>,
     matcher: ScanMatcher,
     last_odom: Option<Pose2>,
 }
@@ -240,11 +270,14 @@ impl GlobalLocalization {
             proposals_at_s: f64::NEG_INFINITY,
             failure: None,
             sweep: Vec::new(),
+            last_rays: Vec::new(),
+            beam_check: BeamCheck::new(map, profile.lidar.reliable_range_m, BEAM_TOLERANCE_M),
             turned_rad: 0.0,
             travelled_m: 0.0,
             turned_blind_rad: 0.0,
             explore_until_m: 0.0,
             rivals_checked_s: f64::NEG_INFINITY,
+            hypotheses: Vec::new(),
             matcher: ScanMatcher::default(),
             last_odom: None,
         }
@@ -283,6 +316,7 @@ impl GlobalLocalization {
         self.turned_blind_rad = 0.0;
         self.explore_until_m = 0.0;
         self.rivals_checked_s = f64::NEG_INFINITY;
+        self.hypotheses.clear();
         self.last_odom = None;
     }
 
@@ -378,6 +412,7 @@ impl GlobalLocalization {
 
     fn take_scan(&mut self, scan: &LaserScan) {
         self.last_points = self.beams.points(scan);
+        self.last_rays = subsample(&self.beams.rays(scan), RIVAL_BEAMS_PER_SCAN);
         self.front_clear = self
             .beams
             .front_clearance_m(scan, self.params.creep_cone_rad)
@@ -389,7 +424,7 @@ impl GlobalLocalization {
         // Every scan joins the sweep: the panorama the filter starts from,
         // and the local map rival poses are judged on.
         let keep = subsample(&self.last_points, self.params.panorama_points_per_scan);
-        self.sweep.push((odom_pose, keep));
+        self.sweep.push((odom_pose, keep, self.last_rays.clone()));
         if self.sweep.len() > MAX_SWEEP_SCANS {
             self.sweep.drain(..self.sweep.len() - MAX_SWEEP_SCANS);
         }
@@ -424,52 +459,116 @@ impl GlobalLocalization {
         }
         // Converged, but the filter is overconfident by design (beams
         // taken as independent): a place that looks the same within the
-        // lidar's 3.5 m would win or lose by chance. So check the whole
-        // sweep against every other place template matching proposes.
+        // lidar's 3.5 m would win or lose by chance. So judge the whole
+        // sweep at the estimate, at every hypothesis still open and at
+        // every place template matching proposes.
         self.rivals_checked_s = now_s;
         let panorama = subsample(&self.panorama(odom_pose), RIVAL_POINTS);
-        let rivals = self.rivals(e.pose, &panorama);
-        if rivals.is_empty() {
-            return true;
+        let open: Vec<Pose2> = self
+            .hypotheses
+            .iter()
+            .map(|&t| compose(t, odom_pose))
+            .collect();
+        let rays = self.panorama_rays(odom_pose);
+        let judged = self.judge(e.pose, &open, &panorama, &rays);
+        let trusted = judged
+            .first()
+            .is_some_and(|j| j.1 >= self.params.min_agreement);
+        if judged.len() == 1 && trusted && self.near(judged[0].0, e.pose) {
+            let (m, rad) = pose_distance(judged[0].0, e.pose);
+            if m <= FIX_AGREES_M && rad <= FIX_AGREES_RAD {
+                self.hypotheses.clear();
+                return true;
+            }
+            // The filter's cluster sits a little off the scan-matched
+            // place (one heading step of the template): pull it there and
+            // judge again.
+            self.filter.init_candidates(
+                &[judged[0].0],
+                self.params.particles_per_candidate,
+                0,
+                self.params.candidate_sigma_xy_m / 2.0,
+                self.params.candidate_sigma_theta_rad / 2.0,
+            );
+            self.filter.update(odom_pose, &self.last_points);
+            self.stable = 0;
+            return false;
         }
-        // Ambiguous: keep every hypothesis and drive on until the views differ.
-        let mut poses = vec![e.pose];
-        poses.extend(rivals);
-        // No uniform ones: they let a wrong look-alike win (tried: 1 wrong
-        // claim in 50 on each map).
+        // Ambiguous, or the filter sits on a worse place than another:
+        // keep every hypothesis that is not clearly worse and drive on
+        // until the views differ.
+        let poses: Vec<Pose2> = judged.iter().map(|&(p, _)| p).collect();
+        self.hypotheses = poses
+            .iter()
+            .map(|&p| compose(p, inverse(odom_pose)))
+            .collect();
+        // No uniform particles while the places are known: they let a
+        // wrong look-alike win (tried: 1 wrong claim in 50 on each map).
+        // But when even the best place explains the sweep poorly, the
+        // truth may be none of them (template matching missed it).
         self.filter.init_candidates(
             &poses,
             self.params.particles_per_candidate,
-            0,
+            if trusted {
+                0
+            } else {
+                self.params.uniform_particles
+            },
             self.params.candidate_sigma_xy_m,
             self.params.candidate_sigma_theta_rad,
         );
         self.filter.update(odom_pose, &self.last_points);
         self.stable = 0;
-        self.explore_until_m = self.travelled_m + self.params.explore_m;
+        if judged.len() > 1 || !trusted {
+            self.explore_until_m = self.travelled_m + self.params.explore_m;
+        }
         false
     }
 
-    /// Poses other than `estimate` where `points` (robot frame) fit the map
-    /// about as well or better, each refined by scan matching.
-    fn rivals(&self, estimate: Pose2, points: &[(f64, f64)]) -> Vec<Pose2> {
-        let (own, own_fit) = self.fit(estimate, points);
-        let mut out: Vec<Pose2> = Vec::new();
-        for c in self.locator.candidates(points) {
-            let (pose, fit) = self.fit(c.pose, points);
-            let apart = |a: Pose2, b: Pose2| {
-                (a.x_m - b.x_m).hypot(a.y_m - b.y_m) > self.params.rival_separation_m
-                    || wrap_angle(a.theta_rad - b.theta_rad).abs()
-                        > self.params.rival_separation_rad
-            };
-            if fit >= own_fit - self.params.rival_fit_margin
-                && apart(pose, own)
-                && out.iter().all(|&o| apart(o, pose))
-            {
-                out.push(pose);
+    fn near(&self, a: Pose2, b: Pose2) -> bool {
+        (a.x_m - b.x_m).hypot(a.y_m - b.y_m) <= self.params.rival_separation_m
+            && wrap_angle(a.theta_rad - b.theta_rad).abs() <= self.params.rival_separation_rad
+    }
+
+    /// The estimate, the open hypotheses and the template-matching
+    /// candidates, each refined by scan matching on `points` and told
+    /// apart by the share of `rays` (both robot frame) that agree with the
+    /// map from there ([`BeamCheck`]): the best first, then
+    /// every other within `keep_fit_margin` of it. A single answer means
+    /// no other place comes within `rival_fit_margin`.
+    fn judge(
+        &self,
+        estimate: Pose2,
+        open: &[Pose2],
+        points: &[(f64, f64)],
+        rays: &[Ray],
+    ) -> Vec<(Pose2, f64)> {
+        let mut all: Vec<(Pose2, f64)> = Vec::new();
+        let guesses = std::iter::once(estimate)
+            .chain(open.iter().copied())
+            .chain(self.locator.candidates(points).into_iter().map(|c| c.pose));
+        for guess in guesses {
+            let (pose, _) = self.fit(guess, points);
+            let fit = self.beam_check.agreement(pose, rays);
+            match all.iter_mut().find(|(p, _)| self.near(*p, pose)) {
+                Some(same) if fit > same.1 => *same = (pose, fit),
+                Some(_) => {}
+                None => all.push((pose, fit)),
             }
         }
-        out
+        all.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let Some(&(_, best)) = all.first() else {
+            return all;
+        };
+        if all
+            .get(1)
+            .is_none_or(|r| r.1 < best - self.params.rival_fit_margin)
+        {
+            all.truncate(1);
+        } else {
+            all.retain(|r| r.1 >= best - self.params.keep_fit_margin);
+        }
+        all
     }
 
     /// `guess` refined by scan matching, and the share of `points` on the map from there.
@@ -497,16 +596,9 @@ impl GlobalLocalization {
     /// `panorama_turn_rad` (older ones only add odometry drift), in the
     /// robot frame at `odom_pose`, stitched by odometry.
     fn panorama(&self, odom_pose: Pose2) -> Vec<(f64, f64)> {
-        let mut first = self.sweep.len().saturating_sub(1);
-        let mut turned = 0.0;
-        while first > 0 && turned < self.params.panorama_turn_rad {
-            turned +=
-                wrap_angle(self.sweep[first].0.theta_rad - self.sweep[first - 1].0.theta_rad).abs();
-            first -= 1;
-        }
         let (s0, c0) = odom_pose.theta_rad.sin_cos();
         let mut out = Vec::new();
-        for (o, points) in &self.sweep[first..] {
+        for (o, points, _) in &self.sweep[self.panorama_start()..] {
             let (s, c) = o.theta_rad.sin_cos();
             for &(qx, qy) in points {
                 // Into the odometry frame, then into the robot frame now.
@@ -514,6 +606,36 @@ impl GlobalLocalization {
                 let (dx, dy) = (x - odom_pose.x_m, y - odom_pose.y_m);
                 out.push((c0 * dx + s0 * dy, -s0 * dx + c0 * dy));
             }
+        }
+        out
+    }
+
+    /// Where the panorama's scans begin in the sweep.
+    fn panorama_start(&self) -> usize {
+        let mut first = self.sweep.len().saturating_sub(1);
+        let mut turned = 0.0;
+        while first > 0 && turned < self.params.panorama_turn_rad {
+            turned +=
+                wrap_angle(self.sweep[first].0.theta_rad - self.sweep[first - 1].0.theta_rad).abs();
+            first -= 1;
+        }
+        first
+    }
+
+    /// The panorama's beams, in the robot frame at `odom_pose`.
+    fn panorama_rays(&self, odom_pose: Pose2) -> Vec<Ray> {
+        let mut out = Vec::new();
+        for (o, _, rays) in &self.sweep[self.panorama_start()..] {
+            let d = relative(odom_pose, *o);
+            let (s, c) = d.theta_rad.sin_cos();
+            out.extend(rays.iter().map(|r| Ray {
+                origin: (
+                    d.x_m + c * r.origin.0 - s * r.origin.1,
+                    d.y_m + s * r.origin.0 + c * r.origin.1,
+                ),
+                angle_rad: d.theta_rad + r.angle_rad,
+                range_m: r.range_m,
+            }));
         }
         out
     }
@@ -578,6 +700,19 @@ fn relative(a: Pose2, b: Pose2) -> Pose2 {
         y_m: -s * dx + c * dy,
         theta_rad: wrap_angle(b.theta_rad - a.theta_rad),
     }
+}
+
+/// Distance and absolute heading difference between two poses.
+fn pose_distance(a: Pose2, b: Pose2) -> (f64, f64) {
+    (
+        (a.x_m - b.x_m).hypot(a.y_m - b.y_m),
+        wrap_angle(a.theta_rad - b.theta_rad).abs(),
+    )
+}
+
+/// The pose `q` with `compose(p, q)` the origin.
+fn inverse(p: Pose2) -> Pose2 {
+    relative(p, Pose2::default())
 }
 
 /// `d` applied at `p`.

@@ -15,6 +15,7 @@
 //! bound), `template_match` (the correlation itself), `template_locator`
 //! (candidates from it), `particle_filter`, `global_localization`.
 
+pub mod beam_check;
 pub mod beams;
 pub mod global_localization;
 pub mod kld;
