@@ -199,6 +199,10 @@ impl std::fmt::Display for LocalizeFailure {
     }
 }
 
+/// One scan of the sweep: the odometry pose it was taken at, its points
+/// (robot frame) and its beams.
+type SweepScan = (Pose2, Vec<(f64, f64)>, Vec<Ray>);
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     Localizing,
@@ -224,7 +228,7 @@ pub struct GlobalLocalization {
     failure: Option<LocalizeFailure>,
     /// Scans since the start for the panorama: odometry pose, robot-frame
     /// points, and beams for the rival check.
-    sweep: Vec<(Pose2, Vec<(f64, f64)>, Vec<Ray>)>,
+    sweep: Vec<SweepScan>,
     last_rays: Vec<Ray>,
     beam_check: BeamCheck,
     /// Rotation the odometry has seen since the start, radians.
