@@ -733,6 +733,14 @@ fn global_localization_in_the_plant_from_random_starts() {
 }
 
 #[test]
+fn global_localization_in_the_seed_room_from_random_starts() {
+    let f = figure("seed-room", 6, 300, 10.0);
+    f.report("seed-room (6 poses)");
+    assert_eq!(f.wrong(), 0, "claimed a wrong pose");
+    assert!(f.successes() >= 5, "{} of 6", f.successes());
+}
+
+#[test]
 fn global_localization_in_the_square_room_says_it_is_ambiguous() {
     let f = figure("test-room", 4, 200, 10.0);
     f.report("test-room (4 poses)");
@@ -753,7 +761,7 @@ fn global_localization_in_the_square_room_says_it_is_ambiguous() {
 #[test]
 #[ignore = "the 50-pose figure: run with --release -- --ignored --nocapture"]
 fn global_localization_success_rate_over_50_random_starts() {
-    // ROVER_PF_POSES / ROVER_PF_SEED vary the plant's sample.
+    // ROVER_PF_POSES / ROVER_PF_SEED / ROVER_PF_LIMIT_S vary the sample and the time allowed.
     let var = |name: &str, default: u64| {
         std::env::var(name)
             .ok()
@@ -761,8 +769,21 @@ fn global_localization_success_rate_over_50_random_starts() {
             .unwrap_or(default)
     };
     let poses = var("ROVER_PF_POSES", 50) as usize;
-    let plant = figure("plant", poses, var("ROVER_PF_SEED", 1000), 10.0);
+    let plant = figure(
+        "plant",
+        poses,
+        var("ROVER_PF_SEED", 1000),
+        var("ROVER_PF_LIMIT_S", 10) as f64,
+    );
     plant.report(&format!("plant ({poses} poses)"));
+    let limit_s = var("ROVER_PF_LIMIT_S", 10) as f64;
+    let seed_room = figure(
+        "seed-room",
+        poses,
+        var("ROVER_PF_SEED", 1000) + 3000,
+        limit_s,
+    );
+    seed_room.report(&format!("seed-room ({poses} poses)"));
     let room = figure("test-room", 50, 2000, 10.0);
     room.report("test-room (50 poses)");
 }

@@ -104,6 +104,9 @@ pub struct LocalizeParams {
     /// 0.87–0.96 in the plant, a wrong one the template match alone
     /// proposed 0.82.
     pub min_agreement: f64,
+    /// A fix needs this much surface in the sweep's view, metres (measured
+    /// as [`SURFACE_BIN_M`] bins holding returns): one pillar is too little.
+    pub min_surface_m: f64,
     pub rival_separation_m: f64,
     pub rival_separation_rad: f64,
     pub rival_check_interval_s: f64,
@@ -121,7 +124,7 @@ impl Default for LocalizeParams {
             candidate_sigma_xy_m: 0.1,
             candidate_sigma_theta_rad: 3f64.to_radians(),
             spin_radps: 0.8,
-            creep_mps: 0.3,
+            creep_mps: 0.5,
             creep_clearance_m: 0.8,
             creep_cone_rad: 45f64.to_radians(),
             min_points: 40,
@@ -130,13 +133,14 @@ impl Default for LocalizeParams {
             proposal_refresh_s: 1.0,
             panorama_turn_rad: 130f64.to_radians(),
             panorama_points_per_scan: 120,
-            rival_fit_margin: 0.03,
+            rival_fit_margin: 0.02,
             keep_fit_margin: 0.1,
             min_agreement: 0.85,
+            min_surface_m: 4.0,
             rival_separation_m: 0.3,
             rival_separation_rad: 10f64.to_radians(),
             rival_check_interval_s: 0.5,
-            explore_m: 1.0,
+            explore_m: 2.0,
         }
     }
 }
@@ -475,9 +479,13 @@ impl GlobalLocalization {
             .collect();
         let rays = self.panorama_rays(odom_pose);
         let judged = self.judge(e.pose, &open, &panorama, &rays);
+        // A view of one pillar fits many places (and four headings) as
+        // well as the true one, and template matching need not propose the
+        // true one at all: no fix without enough surface in view.
         let trusted = judged
             .first()
-            .is_some_and(|j| j.1 >= self.params.min_agreement);
+            .is_some_and(|j| j.1 >= self.params.min_agreement)
+            && surface_in_view_m(&panorama) >= self.params.min_surface_m;
         if judged.len() == 1 && trusted && self.near(judged[0].0, e.pose) {
             let (m, rad) = pose_distance(judged[0].0, e.pose);
             if m <= FIX_AGREES_M && rad <= FIX_AGREES_RAD {
@@ -704,6 +712,27 @@ fn relative(a: Pose2, b: Pose2) -> Pose2 {
         y_m: -s * dx + c * dy,
         theta_rad: wrap_angle(b.theta_rad - a.theta_rad),
     }
+}
+
+/// Bin size for [`surface_in_view_m`].
+pub const SURFACE_BIN_M: f64 = 0.25;
+
+/// How much surface `points` show: the number of `SURFACE_BIN_M` squares
+/// holding a point, times the bin size (a wall seen along 3 m gives about
+/// 3 m; a 0.5 m pillar about 1 m).
+fn surface_in_view_m(points: &[(f64, f64)]) -> f64 {
+    let mut bins: Vec<(i64, i64)> = points
+        .iter()
+        .map(|&(x, y)| {
+            (
+                (x / SURFACE_BIN_M).floor() as i64,
+                (y / SURFACE_BIN_M).floor() as i64,
+            )
+        })
+        .collect();
+    bins.sort_unstable();
+    bins.dedup();
+    bins.len() as f64 * SURFACE_BIN_M
 }
 
 /// Distance and absolute heading difference between two poses.
