@@ -19,6 +19,7 @@ use crate::plan::{densify, grid_astar, shortcut};
 use crate::robot::Pose2;
 use crate::slam::mapper::{Mapper, MapperOptions};
 use crate::slam::occupancy::LogOddsGrid;
+use crate::slam::preprocess::PreprocessOptions;
 use crate::slam::se2::{compose, relative};
 use std::path::PathBuf;
 
@@ -490,6 +491,13 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
             // a bumper contact, when the wheels slip).
             max_correction_m: EXPLORE_MAX_CORRECTION_M,
             max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
+            // A beam with no return says the room is open that far: in a
+            // 10 m room the 3.5 m lidar sees no wall from the middle, and
+            // without this the middle stays unknown until driven through.
+            preprocess: PreprocessOptions {
+                clear_no_return_m: ctx.profile.lidar.reliable_range_m,
+                ..PreprocessOptions::default()
+            },
             ..MapperOptions::default()
         };
         self.mapper = Some(Box::new(Mapper::new(opts)));

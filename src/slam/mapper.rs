@@ -149,6 +149,8 @@ struct ScanRecord {
     keyframe: usize,
     offset: Pose2,
     points: Vec<[f32; 2]>,
+    /// Ends of beams with no return (`clear_no_return_m`).
+    free: Vec<[f32; 2]>,
 }
 
 /// Incremental SLAM over a stream of scans.
@@ -218,7 +220,7 @@ impl Mapper {
             };
             self.last_pose = start;
             self.new_keyframe(start, pre.features, &mut report);
-            self.record(start, pre.all);
+            self.record(start, &pre.all, &pre.free);
             return report;
         }
         let predicted = compose(self.last_pose, delta);
@@ -252,7 +254,7 @@ impl Mapper {
         {
             self.new_keyframe(pose, pre.features, &mut report);
         }
-        self.record(self.last_pose, pre.all);
+        self.record(self.last_pose, &pre.all, &pre.free);
         report
     }
 
@@ -397,12 +399,14 @@ impl Mapper {
         self.submap = Target::new(points);
     }
 
-    fn record(&mut self, pose: Pose2, points: Vec<[f64; 2]>) {
+    fn record(&mut self, pose: Pose2, points: &[[f64; 2]], free: &[[f64; 2]]) {
         let k = self.keyframes.len() - 1;
+        let narrow = |v: &[[f64; 2]]| v.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
         self.scans.push(ScanRecord {
             keyframe: k,
             offset: relative(self.graph.nodes[k].pose, pose),
-            points: points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect(),
+            points: narrow(points),
+            free: narrow(free),
         });
     }
 
@@ -469,15 +473,15 @@ impl Mapper {
             self.opts.preprocess.mount.x_m,
             self.opts.preprocess.mount.y_m,
         ];
-        let mut buf: Vec<[f64; 2]> = Vec::new();
-        for (scan, pose) in scans {
+        let widen = |v: &[[f32; 2]], buf: &mut Vec<[f64; 2]>| {
             buf.clear();
-            buf.extend(
-                scan.points
-                    .iter()
-                    .map(|p| [f64::from(p[0]), f64::from(p[1])]),
-            );
-            grid.insert_scan(pose, sensor, &buf);
+            buf.extend(v.iter().map(|p| [f64::from(p[0]), f64::from(p[1])]));
+        };
+        let (mut hits, mut free): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (Vec::new(), Vec::new());
+        for (scan, pose) in scans {
+            widen(&scan.points, &mut hits);
+            widen(&scan.free, &mut free);
+            grid.insert_scan(pose, sensor, &hits, &free);
         }
     }
 
@@ -491,7 +495,8 @@ impl Mapper {
             [pose.x_m + c * x - s * y, pose.y_m + s * x + c * y]
         };
         for (scan, &pose) in self.scans.iter().zip(&poses) {
-            for &p in scan.points.iter().chain(std::iter::once(&[0.0, 0.0])) {
+            let ends = scan.points.iter().chain(&scan.free);
+            for &p in ends.chain(std::iter::once(&[0.0, 0.0])) {
                 let q = to_map(pose, p);
                 lo = [lo[0].min(q[0]), lo[1].min(q[1])];
                 hi = [hi[0].max(q[0]), hi[1].max(q[1])];

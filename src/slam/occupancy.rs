@@ -134,8 +134,15 @@ impl LogOddsGrid {
         }
     }
 
-    /// A scan's robot-frame end points, seen from `sensor` (robot frame), at `pose`.
-    pub fn insert_scan(&mut self, pose: Pose2, sensor: [f64; 2], points: &[[f64; 2]]) {
+    /// A scan's robot-frame end points, seen from `sensor` (robot frame), at
+    /// `pose`; `free` are the ends of beams that hit nothing (cleared only).
+    pub fn insert_scan(
+        &mut self,
+        pose: Pose2,
+        sensor: [f64; 2],
+        points: &[[f64; 2]],
+        free: &[[f64; 2]],
+    ) {
         let (s, c) = pose.theta_rad.sin_cos();
         let to_map = |p: [f64; 2]| {
             [
@@ -144,6 +151,9 @@ impl LogOddsGrid {
             ]
         };
         let origin = to_map(sensor);
+        for &p in free {
+            self.insert_ray(origin, to_map(p), false);
+        }
         for &p in points {
             self.insert_ray(origin, to_map(p), true);
         }

@@ -74,6 +74,12 @@ pub struct PreprocessOptions {
     pub min_spacing_m: f64,
     /// Below this many line points the sweep falls back to all points.
     pub min_line_points: usize,
+    /// Beams with no return (a 0, or a reading at or past `max_range_m`)
+    /// say nothing is within this far along them: the mapper clears free
+    /// space out to it. 0 turns it off (log replay: what a log's no-return
+    /// value means varies). Only every second such beam is kept: at 3.5 m
+    /// the URG's 0.36° steps are 2.2 cm apart, under half a 5 cm cell.
+    pub clear_no_return_m: f64,
 }
 
 impl Default for PreprocessOptions {
@@ -96,6 +102,7 @@ impl Default for PreprocessOptions {
             corner_weight: 2.0,
             min_spacing_m: 0.05,
             min_line_points: 20,
+            clear_no_return_m: 0.0,
         }
     }
 }
@@ -107,6 +114,9 @@ pub struct Preprocessed {
     pub all: Vec<[f64; 2]>,
     /// Range of each point in `all`, metres.
     pub all_ranges_m: Vec<f64>,
+    /// End points (robot frame) of beams with no return, at
+    /// `clear_no_return_m`: free space, no hit.
+    pub free: Vec<[f64; 2]>,
     /// The selected, weighted points ICP matches.
     pub features: Vec<ScanPoint>,
     /// Line segments found (robot frame end points).
@@ -120,23 +130,35 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
     // Steps 1-2: valid readings → robot frame, with their beam index.
     let (ms, mc) = opts.mount.theta_rad.sin_cos();
     let mut pts: Vec<(usize, [f64; 2], f64)> = Vec::with_capacity(scan.ranges_m.len());
-    for (i, &r) in scan.ranges_m.iter().enumerate() {
-        let r = f64::from(r);
-        if !(r.is_finite() && r >= opts.min_range_m && r < opts.max_range_m) {
-            continue;
-        }
-        let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+    let mut free = Vec::new();
+    let to_robot = |a: f64, r: f64| {
         let (sx, sy) = (r * a.cos(), r * a.sin());
-        let p = [
+        [
             opts.mount.x_m + mc * sx - ms * sy,
             opts.mount.y_m + ms * sx + mc * sy,
-        ];
-        pts.push((i, p, r));
+        ]
+    };
+    let mut no_returns = 0usize;
+    for (i, &r) in scan.ranges_m.iter().enumerate() {
+        let r = f64::from(r);
+        let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+        if !(r.is_finite() && r >= opts.min_range_m && r < opts.max_range_m) {
+            let no_return = r == 0.0 || (r.is_finite() && r >= opts.max_range_m);
+            if no_return && opts.clear_no_return_m > 0.0 && a.is_finite() {
+                no_returns += 1;
+                if no_returns % 2 == 1 {
+                    free.push(to_robot(a, opts.clear_no_return_m));
+                }
+            }
+            continue;
+        }
+        pts.push((i, to_robot(a, r), r));
     }
     let sensor = [opts.mount.x_m, opts.mount.y_m];
     let mut out = Preprocessed {
         all: pts.iter().map(|p| p.1).collect(),
         all_ranges_m: pts.iter().map(|p| p.2).collect(),
+        free,
         ..Preprocessed::default()
     };
 
@@ -392,5 +414,33 @@ mod tests {
         assert_eq!(p.all.len(), 1);
         // The mount offset moves it 0.15 m ahead.
         assert!((p.all[0][0] - (0.15 + 0.04f64.cos())).abs() < 1e-6);
+    }
+
+    #[test]
+    fn beams_with_no_return_clear_out_to_the_set_range_only_when_asked() {
+        let scan = LaserScan {
+            stamp_s: 0.0,
+            angle_min_rad: 0.0,
+            angle_step_rad: 0.01,
+            // no echo, an error code, past the range, NaN, a return, no echo
+            ranges_m: vec![0.0, 0.007, 3.6, f32::NAN, 1.0, 0.0],
+        };
+        assert!(
+            preprocess(&scan, &PreprocessOptions::default())
+                .free
+                .is_empty()
+        );
+        let opts = PreprocessOptions {
+            clear_no_return_m: 3.5,
+            ..PreprocessOptions::default()
+        };
+        let p = preprocess(&scan, &opts);
+        // Three beams had no return (0, 3.6, 0); every second one is kept.
+        assert_eq!(p.free.len(), 2);
+        assert!((p.free[0][0] - (0.15 + 3.5)).abs() < 1e-9, "{:?}", p.free);
+        let a = 0.05f64;
+        assert!((p.free[1][0] - (0.15 + 3.5 * a.cos())).abs() < 1e-9);
+        assert!((p.free[1][1] - 3.5 * a.sin()).abs() < 1e-9);
+        assert_eq!(p.all.len(), 1);
     }
 }
