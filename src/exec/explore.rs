@@ -73,6 +73,10 @@ pub struct MapRoom {
     recast: bool,
     excluded: Vec<(f64, f64)>,
     goals_reached: usize,
+    /// Where and when the bumper last pressed, and how many bumps in a row
+    /// came there.
+    last_bump: Option<(f64, f64, f64)>,
+    wedged_bumps: usize,
     started_s: f64,
     state: State,
     reason: Option<String>,
@@ -91,10 +95,18 @@ enum State {
         turned_rad: f64,
         last_heading_rad: f64,
     },
+    /// Reversing away from a contact; `arc` when wedged (the last back-off
+    /// did not free the robot: a corner, or a wall behind): a slow forward
+    /// arc turning this way (+1 left, −1 right) instead.
     BackingOff {
         until_s: f64,
+        arc: Option<f64>,
     },
 }
+
+/// A bump within this distance and time of the last one means wedged.
+const WEDGED_WITHIN_M: f64 = 0.3;
+const WEDGED_WITHIN_S: f64 = 10.0;
 
 impl MapRoom {
     pub fn new(max_width_m: f64, max_height_m: f64, save_to: Option<PathBuf>) -> MapRoom {
@@ -111,6 +123,8 @@ impl MapRoom {
             recast: false,
             excluded: Vec::new(),
             goals_reached: 0,
+            last_bump: None,
+            wedged_bumps: 0,
             started_s: 0.0,
             state: State::Choose,
             reason: None,
@@ -294,17 +308,35 @@ impl MapRoom {
             ctx.run.trace(
                 &serde_json::json!({ "t": now, "event": "bump", "x_m": pose.x_m, "y_m": pose.y_m }),
             );
+            let wedged = self.last_bump.is_some_and(|(x, y, t)| {
+                (x - pose.x_m).hypot(y - pose.y_m) < WEDGED_WITHIN_M && now - t < WEDGED_WITHIN_S
+            });
+            self.last_bump = Some((pose.x_m, pose.y_m, now));
+            self.wedged_bumps = if wedged { self.wedged_bumps + 1 } else { 0 };
+            // Wedged: alternate forward arcs (left, then right) with backing.
+            let arc = match self.wedged_bumps % 4 {
+                1 => Some(1.0),
+                3 => Some(-1.0),
+                _ => None,
+            };
             self.state = State::BackingOff {
                 until_s: now + BACK_OFF_S,
+                arc,
             };
             return Status::Running;
         }
         match &mut self.state {
             State::Choose => self.choose(ctx),
-            State::BackingOff { until_s } => {
+            State::BackingOff { until_s, arc } => {
                 if now >= *until_s {
                     ctx.stop();
                     self.state = State::Choose;
+                } else if let Some(turn) = *arc {
+                    // Pivot forward on one wheel: the body sweeps away
+                    // from whatever is behind it.
+                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
+                    let (l, r) = if turn > 0.0 { (0.0, v) } else { (v, 0.0) };
+                    ctx.drive(l, r);
                 } else {
                     ctx.back_off();
                 }
