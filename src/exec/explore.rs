@@ -37,6 +37,7 @@ const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
 const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
+const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
 
 type Ctx<'a> = ExecContext<'a>;
 
@@ -523,6 +524,12 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
             // a bumper contact, when the wheels slip).
             max_correction_m: EXPLORE_MAX_CORRECTION_M,
             max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
+            // In open space the view may be one pillar or one wall: a match
+            // that does not pin the pose slides, and the heading drifts with
+            // it. Keep the odometry instead. Over 5 seeds in the plant and
+            // the seed room, 0.02 took the mean max pose error from 1.8 m
+            // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
+            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
             // A beam with no return says the room is open that far: in a
             // 10 m room the 3.5 m lidar sees no wall from the middle, and
             // without this the middle stays unknown until driven through.

@@ -114,6 +114,11 @@ pub struct IcpResult {
     /// Smallest eigenvalue of the mean `n nᵀ` over the pairs (0..0.5): near
     /// 0, the points all face one way (a corridor) and the fit slides.
     pub min_constraint: f64,
+    /// The same for the whole pose: smallest eigenvalue of the mean
+    /// `J Jᵀ`, J = (n, (q − t) × n / 1 m) for each pair's point q seen from
+    /// the pose t. Near 0, some motion (sliding along a corridor, or turning
+    /// about the one pillar in view) leaves the fit unchanged.
+    pub min_pose_constraint: f64,
     pub converged: bool,
 }
 
@@ -217,6 +222,22 @@ pub fn align(
     } else {
         0.0
     };
+    let mut pose_info = Matrix3::zeros();
+    for (q, t, w) in &pairs.list {
+        let lever = (q[0] - pose.x_m) * t.ny - (q[1] - pose.y_m) * t.nx;
+        let j = Vector3::new(t.nx, t.ny, lever);
+        pose_info += j * j.transpose() * *w;
+    }
+    let min_pose_constraint = if wsum > 0.0 {
+        (pose_info / wsum)
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
+    } else {
+        0.0
+    };
     Some(IcpResult {
         pose,
         rms_m: pairs.error.sqrt(),
@@ -224,6 +245,7 @@ pub fn align(
         pairs: pairs.list.len(),
         inlier_fraction: pairs.inliers as f64 / source.len().max(1) as f64,
         min_constraint,
+        min_pose_constraint,
         converged,
     })
 }
@@ -362,5 +384,54 @@ mod tests {
             );
             assert!(r.inlier_fraction > 0.9);
         }
+    }
+
+    /// Points with normals on the faces of an axis-aligned box.
+    fn boxed(x0: f64, x1: f64, y0: f64, y1: f64, step_m: f64) -> Vec<ScanPoint> {
+        let p = |x_m, y_m, nx, ny| ScanPoint {
+            x_m,
+            y_m,
+            nx,
+            ny,
+            weight: 1.0,
+        };
+        let mut out = Vec::new();
+        let (nx, ny) = (((x1 - x0) / step_m) as usize, ((y1 - y0) / step_m) as usize);
+        for k in 0..=nx {
+            let x = x0 + k as f64 * step_m;
+            out.push(p(x, y0, 0.0, -1.0));
+            out.push(p(x, y1, 0.0, 1.0));
+        }
+        for k in 0..=ny {
+            let y = y0 + k as f64 * step_m;
+            out.push(p(x0, y, -1.0, 0.0));
+            out.push(p(x1, y, 1.0, 0.0));
+        }
+        out
+    }
+
+    #[test]
+    fn the_pose_constraint_sees_a_corridor_and_a_lone_pillar() {
+        let opts = IcpOptions::default();
+        let constraint = |pts: Vec<ScanPoint>| {
+            let target = Target::new(pts.clone());
+            let r = align(&pts, &target, Pose2::default(), &opts).unwrap();
+            (r.min_constraint, r.min_pose_constraint)
+        };
+        // A room all round: every motion changes the fit.
+        let (t, p) = constraint(room(0.05, 0.0));
+        assert!(t > 0.2 && p > 0.1, "room {t} {p}");
+        // Two parallel walls: sliding along them changes nothing.
+        let corridor: Vec<ScanPoint> = room(0.05, 0.0)
+            .into_iter()
+            .filter(|q| q.nx == 0.0)
+            .collect();
+        let (t, p) = constraint(corridor);
+        assert!(t < 1e-9 && p < 1e-9, "corridor {t} {p}");
+        // A 0.5 m pillar 3 m off: its faces pin the translation, but turning
+        // about it barely changes the fit.
+        let (t, p) = constraint(boxed(2.75, 3.25, -0.25, 0.25, 0.02));
+        assert!(t > 0.2, "pillar translation {t}");
+        assert!(p < 0.01, "pillar pose {p}");
     }
 }

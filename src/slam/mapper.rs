@@ -61,6 +61,9 @@ pub struct MapperOptions {
     /// ...and it moved the prediction by less than this.
     pub max_correction_m: f64,
     pub max_correction_rad: f64,
+    /// ...and it pins the whole pose at least this well
+    /// ([`icp::IcpResult::min_pose_constraint`]); 0 turns the test off.
+    pub min_pose_constraint: f64,
     /// `None`: no loop closure (scan matching alone).
     pub loop_closure: Option<LoopClosureOptions>,
     /// Standard deviation of a scan-matched edge (odometry and loop alike).
@@ -87,6 +90,7 @@ impl Default for MapperOptions {
             min_inlier_fraction: 0.3,
             max_correction_m: 1.0,
             max_correction_rad: 0.5,
+            min_pose_constraint: 0.0,
             loop_closure: Some(LoopClosureOptions::default()),
             edge_sigma_m: 0.05,
             edge_sigma_rad: 1f64.to_radians(),
@@ -267,6 +271,7 @@ impl Mapper {
         let fine = icp::align(features, &self.submap, coarse.pose, &fine_opts)?;
         let d = relative(predicted, fine.pose);
         (fine.inlier_fraction >= self.opts.min_inlier_fraction
+            && fine.min_pose_constraint >= self.opts.min_pose_constraint
             && d.x_m.hypot(d.y_m) <= self.opts.max_correction_m
             && d.theta_rad.abs() <= self.opts.max_correction_rad)
             .then_some(fine.pose)
