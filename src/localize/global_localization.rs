@@ -98,6 +98,8 @@ pub struct LocalizeParams {
     /// estimate's, and farther than the separation, makes it ambiguous.
     pub rival_fit_margin: f64,
     /// While ambiguous, hypotheses this far below the best are dropped.
+    /// Generous: while the robot creeps the truth can score below a
+    /// look-alike for a while (0.1 lost it 3 more times in 300 seed-room runs).
     pub keep_fit_margin: f64,
     /// A place is only taken when at least this share of the sweep's beams
     /// agree with the map from it ([`BeamCheck`]); true places scored
@@ -134,7 +136,7 @@ impl Default for LocalizeParams {
             panorama_turn_rad: 130f64.to_radians(),
             panorama_points_per_scan: 120,
             rival_fit_margin: 0.02,
-            keep_fit_margin: 0.1,
+            keep_fit_margin: 0.25,
             min_agreement: 0.85,
             min_surface_m: 4.0,
             rival_separation_m: 0.3,
