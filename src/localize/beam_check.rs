@@ -24,6 +24,15 @@ pub struct Ray {
     pub range_m: Option<f64>,
 }
 
+impl Ray {
+    /// Where the return is (same frame as `origin`), if there was one.
+    pub fn end(&self) -> Option<(f64, f64)> {
+        let r = self.range_m?;
+        let (s, c) = self.angle_rad.sin_cos();
+        Some((self.origin.0 + r * c, self.origin.1 + r * s))
+    }
+}
+
 /// The map as blocked / open cells, for casting.
 pub struct BeamCheck {
     width: usize,

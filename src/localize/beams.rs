@@ -31,21 +31,7 @@ impl BeamSelector {
     /// Every usable reading as a point in the robot frame, metres.
     /// NaN, infinite, zero and out-of-range readings are skipped.
     pub fn points(&self, scan: &LaserScan) -> Vec<(f64, f64)> {
-        if !(scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite()) {
-            return Vec::new();
-        }
-        scan.ranges_m
-            .iter()
-            .enumerate()
-            .filter_map(|(i, &r)| {
-                let r = f64::from(r);
-                if !(r >= self.min_range_m && r <= self.max_range_m) {
-                    return None;
-                }
-                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
-                Some((self.mount_forward_m + r * a.cos(), r * a.sin()))
-            })
-            .collect()
+        self.classified(scan).filter_map(|ray| ray.end()).collect()
     }
 
     /// Every beam with what it says, for [`super::beam_check`]: a usable
@@ -53,18 +39,23 @@ impl BeamSelector {
     /// range (a wall farther than that). Other error codes and NaN say
     /// nothing and are skipped.
     pub fn rays(&self, scan: &LaserScan) -> Vec<Ray> {
-        if !(scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite()) {
-            return Vec::new();
-        }
+        self.classified(scan).collect()
+    }
+
+    /// The beams of `scan` that say something, for [`Self::points`] and
+    /// [`Self::rays`]: nothing at all when the scan's angles are not finite.
+    fn classified<'a>(&'a self, scan: &'a LaserScan) -> impl Iterator<Item = Ray> + 'a {
+        let angles_ok = scan.angle_min_rad.is_finite() && scan.angle_step_rad.is_finite();
         scan.ranges_m
             .iter()
             .enumerate()
-            .filter_map(|(i, &r)| {
+            .filter(move |_| angles_ok)
+            .filter_map(move |(i, &r)| {
                 let r = f64::from(r);
-                let range_m = if r == 0.0 || r > self.max_range_m {
-                    None
-                } else if r >= self.min_range_m {
+                let range_m = if r >= self.min_range_m && r <= self.max_range_m {
                     Some(r)
+                } else if r == 0.0 || r > self.max_range_m {
+                    None
                 } else {
                     return None;
                 };
@@ -74,7 +65,6 @@ impl BeamSelector {
                     range_m,
                 })
             })
-            .collect()
     }
 
     /// The smallest reading (any range up to the sensor's maximum) within

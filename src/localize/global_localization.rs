@@ -42,6 +42,7 @@ use super::template_locator::{TemplateLocator, TemplateLocatorParams};
 use crate::map::OccupancyGrid;
 use crate::profile::RobotProfile;
 use crate::robot::{LaserScan, Pose2};
+use crate::slam::se2::{compose, inverse, relative};
 
 /// Modes reported on failure: at most this many, each with this share at least.
 const MAX_MODES: usize = 8;
@@ -421,8 +422,9 @@ impl GlobalLocalization {
     }
 
     fn take_scan(&mut self, scan: &LaserScan) {
-        self.last_points = self.beams.points(scan);
-        self.last_rays = subsample(&self.beams.rays(scan), RIVAL_BEAMS_PER_SCAN);
+        let rays = self.beams.rays(scan);
+        self.last_points = rays.iter().filter_map(Ray::end).collect();
+        self.last_rays = subsample(&rays, RIVAL_BEAMS_PER_SCAN);
         self.front_clear = self
             .beams
             .front_clearance_m(scan, self.params.creep_cone_rad)
@@ -540,8 +542,8 @@ impl GlobalLocalization {
     }
 
     fn near(&self, a: Pose2, b: Pose2) -> bool {
-        (a.x_m - b.x_m).hypot(a.y_m - b.y_m) <= self.params.rival_separation_m
-            && wrap_angle(a.theta_rad - b.theta_rad).abs() <= self.params.rival_separation_rad
+        let (m, rad) = pose_distance(a, b);
+        m <= self.params.rival_separation_m && rad <= self.params.rival_separation_rad
     }
 
     /// The estimate, the open hypotheses and the template-matching
@@ -705,17 +707,6 @@ impl GlobalLocalization {
     }
 }
 
-/// The motion from `a` to `b`, in `a`'s frame.
-fn relative(a: Pose2, b: Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
-    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
-    Pose2 {
-        x_m: c * dx + s * dy,
-        y_m: -s * dx + c * dy,
-        theta_rad: wrap_angle(b.theta_rad - a.theta_rad),
-    }
-}
-
 /// Bin size for [`surface_in_view_m`].
 pub const SURFACE_BIN_M: f64 = 0.25;
 
@@ -743,19 +734,4 @@ fn pose_distance(a: Pose2, b: Pose2) -> (f64, f64) {
         (a.x_m - b.x_m).hypot(a.y_m - b.y_m),
         wrap_angle(a.theta_rad - b.theta_rad).abs(),
     )
-}
-
-/// The pose `q` with `compose(p, q)` the origin.
-fn inverse(p: Pose2) -> Pose2 {
-    relative(p, Pose2::default())
-}
-
-/// `d` applied at `p`.
-fn compose(p: Pose2, d: Pose2) -> Pose2 {
-    let (s, c) = p.theta_rad.sin_cos();
-    Pose2 {
-        x_m: p.x_m + c * d.x_m - s * d.y_m,
-        y_m: p.y_m + s * d.x_m + c * d.y_m,
-        theta_rad: wrap_angle(p.theta_rad + d.theta_rad),
-    }
 }
