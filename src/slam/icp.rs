@@ -208,35 +208,30 @@ pub fn align(
             break;
         }
     }
-    // Degeneracy: how well the pairs' normals pin the translation.
-    let mut info = Matrix2::zeros();
-    for (_, t, w) in &pairs.list {
-        info += Matrix2::new(t.nx * t.nx, t.nx * t.ny, t.nx * t.ny, t.ny * t.ny) * *w;
-    }
-    let wsum: f64 = pairs.list.iter().map(|p| p.2).sum();
-    let min_constraint = if wsum > 0.0 {
-        let m = info / wsum;
-        let tr = m.trace();
-        let det = m.determinant();
-        0.5 * tr - (0.25 * tr * tr - det).max(0.0).sqrt()
-    } else {
-        0.0
-    };
-    let mut pose_info = Matrix3::zeros();
+    // Degeneracy: how well the pairs pin the pose. The translation block of
+    // `J Jᵀ` (J = (n, lever × n)) alone gives `min_constraint`.
+    let mut info = Matrix3::zeros();
     for (q, t, w) in &pairs.list {
         let lever = (q[0] - pose.x_m) * t.ny - (q[1] - pose.y_m) * t.nx;
         let j = Vector3::new(t.nx, t.ny, lever);
-        pose_info += j * j.transpose() * *w;
+        info += j * j.transpose() * *w;
     }
-    let min_pose_constraint = if wsum > 0.0 {
-        (pose_info / wsum)
+    let wsum: f64 = pairs.list.iter().map(|p| p.2).sum();
+    let (min_constraint, min_pose_constraint) = if wsum > 0.0 {
+        let m = info / wsum;
+        let m2: Matrix2<f64> = m.fixed_view::<2, 2>(0, 0).into_owned();
+        let tr = m2.trace();
+        let det = m2.determinant();
+        let translation = 0.5 * tr - (0.25 * tr * tr - det).max(0.0).sqrt();
+        let pose = m
             .symmetric_eigenvalues()
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min)
-            .max(0.0)
+            .max(0.0);
+        (translation, pose)
     } else {
-        0.0
+        (0.0, 0.0)
     };
     Some(IcpResult {
         pose,
