@@ -17,16 +17,11 @@ symmetric, so global localization has a right answer.
     y=0  +-door---------------------+--+
         x=0                           x=10
 
-Same conventions as make_plant_map.py: 0.05 m/px, origin [-0.5, -0.5, 0],
-free 254, occupied 0, unknown 205, map_saver layout.
+Same grid and writer as make_test_room.py (0.05 m/px, origin
+[-0.5, -0.5, 0], map_saver layout).
 """
 
-import os
-
-RESOLUTION_M = 0.05
-ORIGIN_M = -0.5
-SIZE_PX = 220
-FREE, OCCUPIED, UNKNOWN = 254, 0, 205
+from make_test_room import FREE, OCCUPIED, UNKNOWN, write_bundle
 
 OUTER = (-0.2, 10.2, -0.2, 10.2)
 INNER = (0.0, 10.0, 0.0, 10.0)
@@ -57,19 +52,7 @@ def cell(x, y):
 
 
 def main():
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "maps")
-    rows = []
-    for row in range(SIZE_PX):
-        y = ORIGIN_M + (SIZE_PX - 1 - row + 0.5) * RESOLUTION_M
-        rows.append(bytes(cell(ORIGIN_M + (col + 0.5) * RESOLUTION_M, y) for col in range(SIZE_PX)))
-    header = b"P5\n# CREATOR: scripts/make_seed_room.py 0.050 m/pix\n%d %d\n255\n" % (SIZE_PX, SIZE_PX)
-    with open(os.path.join(out, "seed-room.pgm"), "wb") as f:
-        f.write(header + b"".join(rows))
-    with open(os.path.join(out, "seed-room.yaml"), "w") as f:
-        f.write(
-            "image: seed-room.pgm\nmode: trinary\nresolution: 0.05\norigin: [-0.5, -0.5, 0]\n"
-            "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
-        )
+    write_bundle("seed-room", "scripts/make_seed_room.py", cell)
 
 
 if __name__ == "__main__":

@@ -14,26 +14,32 @@ SIZE_PX = 220
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 
 
-def main():
+def write_bundle(name, creator, cell):
+    """maps/NAME.pgm + NAME.yaml from `cell(x_m, y_m)` (a grey value) at each
+    pixel centre; `creator` goes into the PGM comment."""
     out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "maps")
     rows = []
     for row in range(SIZE_PX):
         y = ORIGIN_M + (SIZE_PX - 1 - row + 0.5) * RESOLUTION_M
-        line = bytearray()
-        for col in range(SIZE_PX):
-            x = ORIGIN_M + (col + 0.5) * RESOLUTION_M
-            outer = -0.2 <= x <= 10.2 and -0.2 <= y <= 10.2
-            inner = 0.0 <= x <= 10.0 and 0.0 <= y <= 10.0
-            line.append(FREE if inner else OCCUPIED if outer else UNKNOWN)
-        rows.append(bytes(line))
-    header = b"P5\n# CREATOR: scripts/make_test_room.py 0.050 m/pix\n%d %d\n255\n" % (SIZE_PX, SIZE_PX)
-    with open(os.path.join(out, "test-room.pgm"), "wb") as f:
+        rows.append(bytes(cell(ORIGIN_M + (col + 0.5) * RESOLUTION_M, y) for col in range(SIZE_PX)))
+    header = b"P5\n# CREATOR: %s 0.050 m/pix\n%d %d\n255\n" % (creator.encode(), SIZE_PX, SIZE_PX)
+    with open(os.path.join(out, name + ".pgm"), "wb") as f:
         f.write(header + b"".join(rows))
-    with open(os.path.join(out, "test-room.yaml"), "w") as f:
+    with open(os.path.join(out, name + ".yaml"), "w") as f:
         f.write(
-            "image: test-room.pgm\nmode: trinary\nresolution: 0.05\norigin: [-0.5, -0.5, 0]\n"
-            "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+            "image: %s.pgm\nmode: trinary\nresolution: 0.05\norigin: [-0.5, -0.5, 0]\n"
+            "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n" % name
         )
+
+
+def cell(x, y):
+    outer = -0.2 <= x <= 10.2 and -0.2 <= y <= 10.2
+    inner = 0.0 <= x <= 10.0 and 0.0 <= y <= 10.0
+    return FREE if inner else OCCUPIED if outer else UNKNOWN
+
+
+def main():
+    write_bundle("test-room", "scripts/make_test_room.py", cell)
 
 
 if __name__ == "__main__":
