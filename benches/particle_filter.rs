@@ -1,8 +1,9 @@
 //! Particle-filter localization speed (issue 5: "the particle filter update
 //! at 2,000 particles"), on the plant map with a scan from the simulator:
 //!
-//! - `pf_update_2000`: one filter step (predict + weigh 60 beams + resample)
-//!   with 2,000 particles spread around the true pose;
+//! - `pf_update_2000`: one filter step (predict + weigh 60 returns and 20
+//!   beams with none + resample) with 2,000 particles spread 0.2 m and
+//!   0.1 rad around the true pose;
 //! - `template_candidates`: the seed's global initialisation, a panorama
 //!   template-matched against the map at 72 headings;
 //! - `global_localization_new`: building the likelihood field and the wall image.
@@ -10,6 +11,7 @@
 //! `cargo bench --bench particle_filter`
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use rover::localize::beam_check::Ray;
 use rover::localize::beams::BeamSelector;
 use rover::localize::{
     GlobalLocalization, LocalizeParams, ParticleFilter, ParticleFilterParams, TemplateLocator,
@@ -23,7 +25,7 @@ use rover::world::World;
 use std::hint::black_box;
 use std::path::Path;
 
-fn plant_scan() -> (Map, Pose2, Vec<(f64, f64)>) {
+fn plant_scan() -> (Map, Pose2, Vec<(f64, f64)>, Vec<Ray>) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let world_file = root.join("maps/plant.world.yaml");
     let world = World::load(&world_file).expect("the plant world loads");
@@ -37,12 +39,19 @@ fn plant_scan() -> (Map, Pose2, Vec<(f64, f64)>) {
     sim.take_scan();
     sim.advance(0.1);
     let scan = sim.take_scan().expect("a scan every 0.1 s");
-    let points = BeamSelector::from_profile(&profile).points(&scan);
-    (layout, sim.true_pose().expect("ground truth"), points)
+    let rays = BeamSelector::from_profile(&profile).rays(&scan);
+    let points = rays.iter().filter_map(Ray::end).collect();
+    let misses = rays.into_iter().filter(|r| r.range_m.is_none()).collect();
+    (
+        layout,
+        sim.true_pose().expect("ground truth"),
+        points,
+        misses,
+    )
 }
 
 fn benches(c: &mut Criterion) {
-    let (map, truth, points) = plant_scan();
+    let (map, truth, points, misses) = plant_scan();
     let params = ParticleFilterParams {
         min_particles: 2000,
         max_particles: 2000,
@@ -62,7 +71,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             // The three steps of `update`, resampling forced.
             pf.predict(from, to);
-            pf.measure(black_box(&points));
+            pf.measure_with_misses(black_box(&points), black_box(&misses));
             pf.resample();
             black_box(pf.particles().len())
         })

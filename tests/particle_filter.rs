@@ -16,6 +16,7 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rover::localize::beam_check::Ray;
 use rover::localize::kld::{KldBins, kld_bound};
 use rover::localize::motion_model::OdometryMotionModel;
 use rover::localize::odometry::wrap_angle;
@@ -24,7 +25,7 @@ use rover::localize::template_match::{
 };
 use rover::localize::{
     GlobalLocalization, LocalizeFailure, LocalizeParams, LocalizeStep, Particle, ParticleFilter,
-    ParticleFilterParams, TemplateLocator, TemplateLocatorParams, WheelOdometry,
+    ParticleFilterParams, ReversalInterlock, TemplateLocator, TemplateLocatorParams, WheelOdometry,
 };
 use rover::map::{Map, OCCUPIED, OccupancyGrid};
 use rover::plan::distance_transform;
@@ -237,6 +238,63 @@ fn small_room() -> OccupancyGrid {
         }
     }
     g
+}
+
+/// A beam from the robot's centre along `angle_rad` that saw nothing.
+fn miss(angle_rad: f64) -> Ray {
+    Ray {
+        origin: (0.0, 0.0),
+        angle_rad,
+        range_m: None,
+    }
+}
+
+#[test]
+fn no_return_counts_against_a_place_with_a_wall_in_range() {
+    let pf = ParticleFilter::new(&small_room(), ParticleFilterParams::default(), 1);
+    let blocked = ParticleFilterParams::default().z_miss_blocked.ln();
+    // Facing the east wall 2.9 m away (inside the 3.5 m range, less the
+    // 0.15 m margin): the beam should have come back.
+    let facing_wall = Pose2 {
+        x_m: 3.0,
+        y_m: 2.0,
+        theta_rad: 0.0,
+    };
+    assert!((pf.miss_log_likelihood(facing_wall, &[miss(0.0)]) - blocked).abs() < 1e-12);
+    // Along the diagonal nothing is within range: no cost.
+    let open = Pose2 {
+        x_m: 1.0,
+        y_m: 1.0,
+        theta_rad: 2.9f64.atan2(4.9),
+    };
+    assert_eq!(pf.miss_log_likelihood(open, &[miss(0.0)]), 0.0);
+    assert_eq!(
+        pf.miss_log_likelihood(facing_wall, &[miss(0.0), miss(0.0)]),
+        2.0 * blocked
+    );
+}
+
+#[test]
+fn a_return_off_the_map_costs_more_than_one_from_something_unmapped() {
+    let params = ParticleFilterParams {
+        sensor_forward_m: 0.0,
+        ..ParticleFilterParams::default()
+    };
+    let pf = ParticleFilter::new(&small_room(), params.clone(), 1);
+    let pose = Pose2 {
+        x_m: 2.0,
+        y_m: 2.0,
+        theta_rad: 0.0,
+    };
+    // 1 m ahead, in open floor well clear of every wall: a chair the map lacks.
+    let unmapped = pf.log_likelihood(pose, &[(1.0, 0.0)]);
+    assert!((unmapped - params.z_short.ln()).abs() < 1e-9, "{unmapped}");
+    // 4.5 m ahead lies past the east wall: the beam went through it.
+    let past_wall = pf.log_likelihood(pose, &[(4.5, 0.0)]);
+    assert!(past_wall < unmapped - 1.0, "{past_wall} vs {unmapped}");
+    // On the wall itself beats both.
+    let on_wall = pf.log_likelihood(pose, &[(3.95, 0.0)]);
+    assert!(on_wall > unmapped, "{on_wall} vs {unmapped}");
 }
 
 #[test]
@@ -567,17 +625,47 @@ fn odometry(profile: &RobotProfile) -> WheelOdometry {
     )
 }
 
+/// The wheels as the executor drives them: odometry from the
+/// direction-blind encoders, commands through the reversal interlock.
+struct Wheels {
+    odo: WheelOdometry,
+    interlock: ReversalInterlock,
+    commanded: (f64, f64),
+}
+
+impl Wheels {
+    fn new(odo: WheelOdometry) -> Wheels {
+        Wheels {
+            odo,
+            interlock: ReversalInterlock::default(),
+            commanded: (0.0, 0.0),
+        }
+    }
+
+    /// The odometry pose now.
+    fn read(&mut self, sim: &Sim) -> Pose2 {
+        let ticks = sim.encoders();
+        self.interlock.observe(ticks);
+        self.odo.update(ticks, self.commanded.0, self.commanded.1)
+    }
+
+    fn drive(&mut self, sim: &mut Sim, profile: &RobotProfile, v_mps: f64, omega_radps: f64) {
+        let (l, r) = wheels(profile, v_mps, omega_radps);
+        self.commanded = self.interlock.command(l, r);
+        sim.set_wheel_speeds(self.commanded.0, self.commanded.1);
+    }
+}
+
 /// Drive the `localize` state machine as the executor would, 50 ms ticks.
 fn localize_once(s: &Scenario, start: Pose2, seed: u64, limit_s: f64) -> RunResult {
     let profile = RobotProfile::default();
     let mut sim = new_sim(s, &profile, start, seed);
-    let mut odo = odometry(&profile);
+    let mut wheels = Wheels::new(odometry(&profile));
     let params = LocalizeParams {
         timeout_s: limit_s,
         ..LocalizeParams::default()
     };
     let mut loc = GlobalLocalization::new(&s.map, &profile, params, seed);
-    let (mut l, mut r) = (0.0, 0.0);
     let t0 = sim.now_s();
     let mut truth_at_scan = start;
     let mut out = RunResult {
@@ -595,7 +683,7 @@ fn localize_once(s: &Scenario, start: Pose2, seed: u64, limit_s: f64) -> RunResu
     // The state machine times out at `limit_s`; a little longer here so
     // that its `Failed` (with the modes it was split between) is seen.
     while sim.now_s() - t0 <= limit_s + 1.0 {
-        let odom = odo.update(sim.encoders(), l, r);
+        let odom = wheels.read(&sim);
         let scan = sim.take_scan();
         if scan.is_some() {
             // The pose the newest scan (and so the filter's belief) is of.
@@ -603,7 +691,7 @@ fn localize_once(s: &Scenario, start: Pose2, seed: u64, limit_s: f64) -> RunResu
         }
         match loc.step(odom, scan.as_ref(), sim.now_s()) {
             LocalizeStep::Drive { v_mps, omega_radps } => {
-                (l, r) = wheels(&profile, v_mps, omega_radps);
+                wheels.drive(&mut sim, &profile, v_mps, omega_radps);
             }
             LocalizeStep::Done(e) => {
                 let truth = truth_at_scan;
@@ -637,7 +725,6 @@ fn localize_once(s: &Scenario, start: Pose2, seed: u64, limit_s: f64) -> RunResu
                 break;
             }
         }
-        sim.set_wheel_speeds(l, r);
         sim.advance(0.05);
     }
     out
@@ -802,16 +889,15 @@ fn a_kidnapped_robot_recovers() {
         theta_rad: 0.5,
     };
     let mut sim = new_sim(&s, &profile, start, seed);
-    let mut odo = odometry(&profile);
+    let mut wheels = Wheels::new(odometry(&profile));
     let mut loc = GlobalLocalization::new(&s.map, &profile, LocalizeParams::default(), seed);
-    let (mut l, mut r) = (0.0, 0.0);
     let mut localized = false;
     while sim.now_s() < 10.0 {
-        let odom = odo.update(sim.encoders(), l, r);
+        let odom = wheels.read(&sim);
         let scan = sim.take_scan();
         match loc.step(odom, scan.as_ref(), sim.now_s()) {
             LocalizeStep::Drive { v_mps, omega_radps } => {
-                (l, r) = wheels(&profile, v_mps, omega_radps);
+                wheels.drive(&mut sim, &profile, v_mps, omega_radps);
             }
             LocalizeStep::Done(_) => {
                 localized = true;
@@ -819,7 +905,6 @@ fn a_kidnapped_robot_recovers() {
             }
             LocalizeStep::Failed(f) => panic!("{f}"),
         }
-        sim.set_wheel_speeds(l, r);
         sim.advance(0.05);
     }
     assert!(localized, "localized before the kidnapping");
@@ -831,18 +916,17 @@ fn a_kidnapped_robot_recovers() {
         theta_rad: -2.0,
     };
     let mut sim = new_sim(&s, &profile, there, seed + 1);
-    let mut odo = WheelOdometry::new(
-        odo.pose(),
+    let mut wheels = Wheels::new(WheelOdometry::new(
+        wheels.odo.pose(),
         profile.wheel_diameter_m,
         profile.encoder_ticks_per_wheel_rev,
         profile.wheel_base_m,
-    );
-    (l, r) = wheels(&profile, 0.0, 0.8);
+    ));
     let t0 = sim.now_s();
     let mut recovered_at = None;
     let mut lost_seen = false;
     while sim.now_s() - t0 < 30.0 {
-        let odom = odo.update(sim.encoders(), l, r);
+        let odom = wheels.read(&sim);
         let scan = sim.take_scan();
         let had_scan = scan.is_some();
         let e = loc.track(odom, scan.as_ref());
@@ -856,7 +940,7 @@ fn a_kidnapped_robot_recovers() {
                 _ => {}
             }
         }
-        sim.set_wheel_speeds(l, r);
+        wheels.drive(&mut sim, &profile, 0.0, 0.8);
         sim.advance(0.05);
     }
     println!("kidnapped robot: recovered after {recovered_at:?} s");

@@ -5,7 +5,7 @@
 
 use super::record::{Reading, RunDir, StepRecord, StepStatus};
 use crate::bt::{Blackboard, Context, NodeId, Status, StatusChange};
-use crate::localize::WheelOdometry;
+use crate::localize::{ReversalInterlock, WheelOdometry};
 use crate::mission::check::Bundle;
 use crate::plan::ObstacleLayer;
 use crate::profile::RobotProfile;
@@ -32,11 +32,7 @@ pub struct ExecContext<'a> {
     /// Wheel speeds last commanded: their signs give the direction-blind
     /// encoders a direction.
     pub commanded_mps: (f64, f64),
-    /// The direction each wheel was last driven, and whether its encoder
-    /// counted during the last control period (the reversal interlock).
-    pub wheel_direction: (f64, f64),
-    pub wheel_moving: (bool, bool),
-    pub last_ticks: crate::robot::EncoderTicks,
+    pub interlock: ReversalInterlock,
     pub obstacles: ObstacleLayer,
     /// Where the mission began (`goto start`).
     pub start_pose: Pose2,
@@ -134,30 +130,10 @@ impl ExecContext<'_> {
             .map(|t| crate::slam::se2::relative(self.frame_in_truth, t))
     }
 
-    /// Command wheel speeds, with a reversal interlock: the seed's encoders
-    /// cannot sense direction, so the Arduino's speed loop (and odometry)
-    /// take the commanded sign as the direction. Reversing a wheel that is
-    /// still turning the old way makes its PID push the wrong way and the
-    /// odometry count the wrong way; so a wheel is held at zero until its
-    /// encoder stops, and only then driven the other way.
+    /// Command wheel speeds through the reversal interlock
+    /// ([`ReversalInterlock`]: the seed's encoders cannot sense direction).
     pub fn drive(&mut self, left_mps: f64, right_mps: f64) {
-        let reverses = |cmd: f64, last_dir: f64, moving: bool| moving && cmd * last_dir < 0.0;
-        // Hold both wheels, not just the reversing one: the robot then stops
-        // where it is and turns about its centre, instead of pivoting on one
-        // wheel off the path.
-        let (left, right) = if reverses(left_mps, self.wheel_direction.0, self.wheel_moving.0)
-            || reverses(right_mps, self.wheel_direction.1, self.wheel_moving.1)
-        {
-            (0.0, 0.0)
-        } else {
-            (left_mps, right_mps)
-        };
-        if left != 0.0 {
-            self.wheel_direction.0 = left.signum();
-        }
-        if right != 0.0 {
-            self.wheel_direction.1 = right.signum();
-        }
+        let (left, right) = self.interlock.command(left_mps, right_mps);
         self.commanded_mps = (left, right);
         self.robot.set_wheel_speeds(left, right);
     }
@@ -171,11 +147,7 @@ impl ExecContext<'_> {
     pub fn update_odometry(&mut self) {
         let (l, r) = self.commanded_mps;
         let ticks = self.robot.encoders();
-        self.wheel_moving = (
-            ticks.left != self.last_ticks.left,
-            ticks.right != self.last_ticks.right,
-        );
-        self.last_ticks = ticks;
+        self.interlock.observe(ticks);
         self.odometry.update(ticks, l, r);
     }
 

@@ -117,9 +117,7 @@ pub fn run(
             profile.wheel_base_m,
         ),
         commanded_mps: (0.0, 0.0),
-        wheel_direction: (1.0, 1.0),
-        wheel_moving: (false, false),
-        last_ticks: Default::default(),
+        interlock: Default::default(),
         obstacles: ObstacleLayer::new(&bundle.map.grid),
         start_pose: if cp.is_some() {
             mission_start

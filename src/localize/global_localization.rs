@@ -53,10 +53,12 @@ const MAX_SWEEP_SCANS: usize = 100;
 /// Points of the sweep that rival poses are refined on, and beams they are judged on.
 const RIVAL_POINTS: usize = 400;
 const RIVAL_BEAMS_PER_SCAN: usize = 24;
-/// The filter's estimate is the fix when it is this close to the
-/// scan-matched place: well inside the 10 cm / 3° the issue asks.
-const FIX_AGREES_M: f64 = 0.05;
-const FIX_AGREES_RAD: f64 = 0.017;
+/// The particle set a fix starts tracking from: about the scan match's error.
+/// The fix is fitted on the newest scans, 1 s at 10 Hz: enough view to
+/// pin the pose, too little motion for odometry to bend it.
+const FIX_SCANS: usize = 10;
+const FIX_SIGMA_XY_M: f64 = 0.02;
+const FIX_SIGMA_THETA_RAD: f64 = 0.01;
 /// A return within this of the cast range agrees: 2 cells, past the ±1 %
 /// range noise (DESIGN.md §2) and a little odometry drift in the sweep.
 const BEAM_TOLERANCE_M: f64 = 0.1;
@@ -237,6 +239,8 @@ pub struct GlobalLocalization {
     /// points, and beams for the rival check.
     sweep: Vec<SweepScan>,
     last_rays: Vec<Ray>,
+    /// The newest scan's beams with no return within range.
+    last_misses: Vec<Ray>,
     beam_check: BeamCheck,
     /// Rotation the odometry has seen since the start, radians.
     turned_rad: f64,
@@ -265,6 +269,7 @@ impl GlobalLocalization {
     ) -> GlobalLocalization {
         let mut filter_params = params.filter.clone();
         filter_params.z_max_m = profile.lidar.reliable_range_m;
+        filter_params.sensor_forward_m = profile.lidar.mount_forward_m;
         GlobalLocalization {
             beams: BeamSelector::from_profile(profile),
             locator: TemplateLocator::new(map, params.locator.clone()),
@@ -282,6 +287,7 @@ impl GlobalLocalization {
             failure: None,
             sweep: Vec::new(),
             last_rays: Vec::new(),
+            last_misses: Vec::new(),
             beam_check: BeamCheck::new(map, profile.lidar.reliable_range_m, BEAM_TOLERANCE_M),
             turned_rad: 0.0,
             travelled_m: 0.0,
@@ -397,7 +403,11 @@ impl GlobalLocalization {
             self.take_scan(scan);
             if !self.initialised {
                 self.start_filter(odom_pose, f64::NEG_INFINITY);
-            } else if self.filter.update(odom_pose, &self.last_points) {
+            } else if self.filter.update_with_misses(
+                odom_pose,
+                &self.last_points,
+                &self.last_misses,
+            ) {
                 if self.filter.injection_probability() > 0.0 {
                     // Lost: recovery particles around where this scan fits.
                     let c = self.locator.candidates(&self.last_points);
@@ -424,6 +434,11 @@ impl GlobalLocalization {
     fn take_scan(&mut self, scan: &LaserScan) {
         let rays = self.beams.rays(scan);
         self.last_points = rays.iter().filter_map(Ray::end).collect();
+        self.last_misses = rays
+            .iter()
+            .filter(|r| r.range_m.is_none())
+            .copied()
+            .collect();
         self.last_rays = subsample(&rays, RIVAL_BEAMS_PER_SCAN);
         self.front_clear = self
             .beams
@@ -449,7 +464,10 @@ impl GlobalLocalization {
             }
             return false;
         }
-        if !self.filter.update(odom_pose, &self.last_points) {
+        if !self
+            .filter
+            .update_with_misses(odom_pose, &self.last_points, &self.last_misses)
+        {
             return false;
         }
         if self.filter.injection_probability() > 0.0
@@ -491,24 +509,23 @@ impl GlobalLocalization {
             .is_some_and(|j| j.1 >= self.params.min_agreement)
             && surface_in_view_m(&panorama) >= self.params.min_surface_m;
         if judged.len() == 1 && trusted && self.near(judged[0].0, e.pose) {
-            let (m, rad) = pose_distance(judged[0].0, e.pose);
-            if m <= FIX_AGREES_M && rad <= FIX_AGREES_RAD {
-                self.hypotheses.clear();
-                return true;
-            }
-            // The filter's cluster sits a little off the scan-matched
-            // place (one heading step of the template): pull it there and
-            // judge again.
-            self.filter.init_candidates(
-                &[judged[0].0],
+            // The filter's cluster and the sweep's place agree. The sweep
+            // is stitched by odometry (slip bends it while creeping), so
+            // the fix is the newest scan fitted from there; the filter
+            // tracks on from a tight set around it.
+            let recent = self.sweep.len().saturating_sub(FIX_SCANS);
+            let (fix, _) = self.fit(judged[0].0, &self.stitched(odom_pose, recent));
+            self.filter.init_gaussian(
+                fix,
+                FIX_SIGMA_XY_M,
+                FIX_SIGMA_THETA_RAD,
                 self.params.particles_per_candidate,
-                0,
-                self.params.candidate_sigma_xy_m / 2.0,
-                self.params.candidate_sigma_theta_rad / 2.0,
             );
-            self.filter.update(odom_pose, &self.last_points);
-            self.stable = 0;
-            return false;
+            self.filter
+                .update_with_misses(odom_pose, &self.last_points, &self.last_misses);
+            self.last_estimate = Some(Estimate { pose: fix, ..e });
+            self.hypotheses.clear();
+            return true;
         }
         // Ambiguous, or the filter sits on a worse place than another:
         // keep every hypothesis that is not clearly worse and drive on
@@ -533,7 +550,8 @@ impl GlobalLocalization {
             self.params.candidate_sigma_xy_m,
             self.params.candidate_sigma_theta_rad,
         );
-        self.filter.update(odom_pose, &self.last_points);
+        self.filter
+            .update_with_misses(odom_pose, &self.last_points, &self.last_misses);
         self.stable = 0;
         if judged.len() > 1 || !trusted {
             self.explore_until_m = self.travelled_m + self.params.explore_m;
@@ -612,9 +630,15 @@ impl GlobalLocalization {
     /// `panorama_turn_rad` (older ones only add odometry drift), in the
     /// robot frame at `odom_pose`, stitched by odometry.
     fn panorama(&self, odom_pose: Pose2) -> Vec<(f64, f64)> {
+        self.stitched(odom_pose, self.panorama_start())
+    }
+
+    /// The sweep's points from scan `first` on, in the robot frame at
+    /// `odom_pose`, stitched by odometry.
+    fn stitched(&self, odom_pose: Pose2, first: usize) -> Vec<(f64, f64)> {
         let (s0, c0) = odom_pose.theta_rad.sin_cos();
         let mut out = Vec::new();
-        for (o, points, _) in &self.sweep[self.panorama_start()..] {
+        for (o, points, _) in &self.sweep[first..] {
             let (s, c) = o.theta_rad.sin_cos();
             for &(qx, qy) in points {
                 // Into the odometry frame, then into the robot frame now.

@@ -27,7 +27,7 @@ pub mod template_locator;
 pub mod template_match;
 
 pub use global_localization::{GlobalLocalization, LocalizeFailure, LocalizeParams, LocalizeStep};
-pub use odometry::WheelOdometry;
+pub use odometry::{ReversalInterlock, WheelOdometry};
 pub use particle_filter::{Estimate, Particle, ParticleFilter, ParticleFilterParams};
 pub use scan_match::{LikelihoodField, ScanMatch, ScanMatcher};
 pub use template_locator::{Candidate, TemplateLocator, TemplateLocatorParams};

@@ -79,6 +79,60 @@ impl WheelOdometry {
     }
 }
 
+/// The reversal interlock the direction-blind encoders need. The Arduino's
+/// speed loop and [`WheelOdometry`] take the commanded sign as a wheel's
+/// direction, so reversing a wheel that still turns the old way makes its
+/// PID push the wrong way and the odometry count the wrong way (a spin
+/// followed by a creep cost tens of degrees of heading). A wheel is held
+/// at zero until its encoder stops, and only then driven the other way.
+#[derive(Debug, Clone)]
+pub struct ReversalInterlock {
+    direction: (f64, f64),
+    moving: (bool, bool),
+    last: Option<EncoderTicks>,
+}
+
+impl Default for ReversalInterlock {
+    fn default() -> Self {
+        ReversalInterlock {
+            direction: (1.0, 1.0),
+            moving: (false, false),
+            last: None,
+        }
+    }
+}
+
+impl ReversalInterlock {
+    /// Note which wheels counted since the last reading.
+    pub fn observe(&mut self, ticks: EncoderTicks) {
+        if let Some(last) = self.last.replace(ticks) {
+            self.moving = (ticks.left != last.left, ticks.right != last.right);
+        }
+    }
+
+    /// The wheel speeds to command for the wanted ones: both held at zero
+    /// while either would reverse still turning. Holding both, not just the
+    /// reversing one, stops the robot where it is, so it then turns about
+    /// its centre instead of pivoting on one wheel off the path.
+    pub fn command(&mut self, left_mps: f64, right_mps: f64) -> (f64, f64) {
+        let reverses = |cmd: f64, dir: f64, moving: bool| moving && cmd * dir < 0.0;
+        let (left, right) = if reverses(left_mps, self.direction.0, self.moving.0)
+            || reverses(right_mps, self.direction.1, self.moving.1)
+        {
+            (0.0, 0.0)
+        } else {
+            (left_mps, right_mps)
+        };
+        if left != 0.0 {
+            self.direction.0 = left.signum();
+        }
+        if right != 0.0 {
+            self.direction.1 = right.signum();
+        }
+        (left, right)
+    }
+}
+
 /// An angle in (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
@@ -121,6 +175,26 @@ mod tests {
             p.theta_rad
         );
         assert!((p.x_m - std::f64::consts::PI * 0.145).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_interlock_holds_a_wheel_that_would_reverse_until_it_stops() {
+        let ticks = |l, r| EncoderTicks { left: l, right: r };
+        let mut lock = ReversalInterlock::default();
+        lock.observe(ticks(0, 0));
+        assert_eq!(lock.command(-0.1, 0.1), (-0.1, 0.1), "at rest: any way");
+        lock.observe(ticks(5, 5));
+        // Spinning, then asked to creep: the left wheel would reverse while
+        // still turning, so both wait.
+        assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0));
+        lock.observe(ticks(7, 9));
+        assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "still coasting");
+        lock.observe(ticks(7, 9));
+        assert_eq!(lock.command(0.5, 0.5), (0.5, 0.5), "stopped: go");
+        lock.observe(ticks(9, 11));
+        // The same way round, faster or slower, needs no stop.
+        assert_eq!(lock.command(0.2, 0.3), (0.2, 0.3));
+        assert_eq!(lock.command(0.0, 0.0), (0.0, 0.0));
     }
 
     #[test]

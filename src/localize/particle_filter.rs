@@ -8,6 +8,11 @@
 //!    z_hit · exp(−d²/2σ_hit²) + z_rand / z_max with `d` the distance from
 //!    that point to the nearest mapped obstacle. A particle outside free
 //!    space weighs next to nothing.
+//!    Beams with no return within range add what the field cannot see
+//!    (negative information): a particle from which such a beam would
+//!    cross a mapped wall within range weighs `z_miss_blocked` for it.
+//!    Without this, a place by a wall explains a view of open floor as
+//!    well as the open floor does.
 //! 3. **Track the likelihood** (augmented MCL, table 8.3): short- and
 //!    long-term averages w_fast, w_slow of the mean beam likelihood.
 //! 4. **Resample** when the effective sample size N_eff = 1 / Σ w² falls
@@ -21,6 +26,7 @@
 //! `update_min_d` / `update_min_a`): weighing the same view twice would make
 //! it overconfident.
 
+use super::beam_check::Ray;
 use super::beams::subsample;
 use super::kld::{KldBins, kld_bound};
 use super::motion_model::OdometryMotionModel;
@@ -62,6 +68,23 @@ pub struct ParticleFilterParams {
     pub z_rand: f64,
     /// z_max of the random term: the seed's 3.5 m range limit.
     pub z_max_m: f64,
+    /// A return this far from every mapped wall, reached without crossing
+    /// one, hit something the map lacks (a chair, a cart): it weighs
+    /// `z_short`, not z_rand, the beam model's "short" reading (Thrun et
+    /// al. §6.3). A return past a mapped wall keeps z_rand.
+    pub unmapped_min_m: f64,
+    pub z_short: f64,
+    /// The lidar's distance ahead of the robot's centre, where returns are
+    /// traced from (DESIGN.md §2: 0.15 m).
+    pub sensor_forward_m: f64,
+    /// No-return beams weighed per scan (0 ignores them, as AMCL does).
+    pub max_miss_beams: usize,
+    /// The likelihood of no return where the map puts a wall within range:
+    /// AMCL's beam model gives a max-range reading `laser_z_max` 0.05.
+    pub z_miss_blocked: f64,
+    /// A wall this close to the range limit may give no return (±1 % range
+    /// noise at 3.5 m, a beam grazing a corner): not held against a particle.
+    pub miss_margin_m: f64,
     /// Distances are clamped here. AMCL `laser_likelihood_max_dist` 2.0 m.
     pub likelihood_max_dist_m: f64,
     /// Resample when N_eff < this × N (Doucet et al.'s usual 0.5).
@@ -108,6 +131,12 @@ impl Default for ParticleFilterParams {
             z_hit: 0.95,
             z_rand: 0.05,
             z_max_m: 3.5,
+            unmapped_min_m: 0.3,
+            z_short: 0.1,
+            sensor_forward_m: 0.15,
+            max_miss_beams: 20,
+            z_miss_blocked: 0.05,
+            miss_margin_m: 0.15,
             likelihood_max_dist_m: 2.0,
             resample_neff_fraction: 0.5,
             alpha_slow: 0.001,
@@ -358,6 +387,17 @@ impl ParticleFilter {
     /// resample if needed. Returns false when it skipped the step because
     /// the robot has not moved enough (the motion is kept for next time).
     pub fn update(&mut self, odom_pose: Pose2, points: &[(f64, f64)]) -> bool {
+        self.update_with_misses(odom_pose, points, &[])
+    }
+
+    /// [`Self::update`], also weighing `misses`: beams (robot frame) that
+    /// saw nothing within `z_max_m`.
+    pub fn update_with_misses(
+        &mut self,
+        odom_pose: Pose2,
+        points: &[(f64, f64)],
+        misses: &[Ray],
+    ) -> bool {
         if !(odom_pose.x_m.is_finite()
             && odom_pose.y_m.is_finite()
             && odom_pose.theta_rad.is_finite())
@@ -366,7 +406,7 @@ impl ParticleFilter {
         }
         let Some(last) = self.last_odom else {
             self.last_odom = Some(odom_pose);
-            self.measure(points);
+            self.measure_with_misses(points, misses);
             self.resample_if_needed();
             return true;
         };
@@ -382,7 +422,7 @@ impl ParticleFilter {
         self.predict(last, odom_pose);
         self.last_odom = Some(odom_pose);
         // 2–3. Weigh, track the likelihood.
-        self.measure(points);
+        self.measure_with_misses(points, misses);
         // 4. Resample.
         self.resample_if_needed();
         true
@@ -404,25 +444,81 @@ impl ParticleFilter {
         let rand = pr.z_rand / pr.z_max_m.max(1e-6);
         let far = pr.likelihood_max_dist_m;
         let (s, c) = pose.theta_rad.sin_cos();
+        let sensor = (
+            pose.x_m + c * pr.sensor_forward_m,
+            pose.y_m + s * pr.sensor_forward_m,
+        );
         points
             .iter()
             .map(|&(qx, qy)| {
                 let (x, y) = (pose.x_m + c * qx - s * qy, pose.y_m + s * qx + c * qy);
-                let d = self.field.sample(x, y).map_or(far, |(d, _, _)| d.abs());
-                (pr.z_hit * (-d * d / two_sigma_sq).exp() + rand).ln()
+                let sampled = self.field.sample(x, y);
+                let d = sampled.map_or(far, |(d, _, _)| d.abs());
+                let p = pr.z_hit * (-d * d / two_sigma_sq).exp() + rand;
+                let unmapped =
+                    d >= pr.unmapped_min_m && sampled.is_some_and(|(d, _, _)| d > 0.0) && {
+                        let (dx, dy) = (x - sensor.0, y - sensor.1);
+                        !self.crosses_wall(sensor.0, sensor.1, dy.atan2(dx), dx.hypot(dy))
+                    };
+                if unmapped { p.max(pr.z_short) } else { p }.ln()
             })
             .sum()
     }
 
+    /// Log-likelihood of `misses` (no return within `z_max_m`) from `pose`:
+    /// each that would cross a mapped wall short of the range limit costs
+    /// ln `z_miss_blocked`; one that would not costs nothing.
+    pub fn miss_log_likelihood(&self, pose: Pose2, misses: &[Ray]) -> f64 {
+        let pr = &self.params;
+        let blocked = pr.z_miss_blocked.clamp(1e-9, 1.0).ln();
+        let limit = pr.z_max_m - pr.miss_margin_m;
+        let (s, c) = pose.theta_rad.sin_cos();
+        misses
+            .iter()
+            .filter(|r| {
+                let (ox, oy) = (
+                    pose.x_m + c * r.origin.0 - s * r.origin.1,
+                    pose.y_m + s * r.origin.0 + c * r.origin.1,
+                );
+                self.crosses_wall(ox, oy, pose.theta_rad + r.angle_rad, limit)
+            })
+            .count() as f64
+            * blocked
+    }
+
+    /// Whether a beam from `(x, y)` meets a mapped wall within `limit_m`:
+    /// sphere tracing on the field (no wall is nearer than its distance,
+    /// less the cell's half diagonal since it is read at the cell centre),
+    /// at least half a cell a step. Off the map counts as a wall.
+    fn crosses_wall(&self, x_m: f64, y_m: f64, angle_rad: f64, limit_m: f64) -> bool {
+        let (s, c) = angle_rad.sin_cos();
+        let res = self.field.resolution_m();
+        let (min_step, slack) = (res / 2.0, res * std::f64::consts::FRAC_1_SQRT_2);
+        let mut t = 0.0;
+        while t <= limit_m {
+            match self.field.distance_at(x_m + c * t, y_m + s * t) {
+                Some(d) if d > 0.0 => t += (d - slack).max(min_step),
+                _ => return true,
+            }
+        }
+        false
+    }
+
     /// Weigh the particles by `points` and update w_slow, w_fast.
     pub fn measure(&mut self, points: &[(f64, f64)]) {
+        self.measure_with_misses(points, &[]);
+    }
+
+    /// [`Self::measure`], also weighing `misses` ([`Self::miss_log_likelihood`]).
+    pub fn measure_with_misses(&mut self, points: &[(f64, f64)], misses: &[Ray]) {
         let beams = subsample(points, self.params.max_beams);
+        let misses = subsample(misses, self.params.max_miss_beams);
         self.force_update = false;
-        if beams.is_empty() || self.particles.is_empty() {
+        if (beams.is_empty() && misses.is_empty()) || self.particles.is_empty() {
             return;
         }
         self.updates += 1;
-        let n = beams.len() as f64;
+        let n = (beams.len() + misses.len()) as f64;
         // Outside free space: worse than any view could make it.
         let floor = n * (self.params.z_rand / self.params.z_max_m.max(1e-6)).ln() - 50.0;
         let ll: Vec<f64> = self
@@ -430,7 +526,7 @@ impl ParticleFilter {
             .iter()
             .map(|p| {
                 if self.free.contains(p.pose) {
-                    self.log_likelihood(p.pose, &beams)
+                    self.log_likelihood(p.pose, &beams) + self.miss_log_likelihood(p.pose, &misses)
                 } else {
                     floor
                 }

@@ -52,6 +52,26 @@ impl LikelihoodField {
         }
     }
 
+    pub fn resolution_m(&self) -> f64 {
+        self.resolution_m
+    }
+
+    /// The distance at the cell holding a map point (no interpolation:
+    /// cheap, for ray marching).
+    pub fn distance_at(&self, x: f64, y: f64) -> Option<f64> {
+        let (ox, oy, yaw) = self.origin;
+        let (dx, dy) = (x - ox, y - oy);
+        let (c, s) = (yaw.cos(), yaw.sin());
+        let u = (c * dx + s * dy) / self.resolution_m;
+        let v = (-s * dx + c * dy) / self.resolution_m;
+        if !(u >= 0.0 && v >= 0.0 && u < self.width as f64 && v < self.height as f64) {
+            return None;
+        }
+        Some(f64::from(
+            self.distance_m[v as usize * self.width + u as usize],
+        ))
+    }
+
     /// Bilinear distance and its gradient (per metre) at a map point.
     pub fn sample(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
         let (ox, oy, yaw) = self.origin;
