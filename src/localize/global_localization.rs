@@ -48,6 +48,8 @@ use crate::slam::se2::{compose, inverse, relative};
 const MAX_MODES: usize = 8;
 const MIN_MODE_WEIGHT: f64 = 0.05;
 
+/// Places kept open at once (a square room has 4; the plant's corridors a few more).
+const MAX_HYPOTHESES: usize = 16;
 /// 10 s of scans at 10 Hz: older ones carry too much odometry drift.
 const MAX_SWEEP_SCANS: usize = 100;
 /// Points of the sweep that rival poses are refined on, and beams they are judged on.
@@ -110,7 +112,9 @@ pub struct LocalizeParams {
     /// proposed 0.82.
     pub min_agreement: f64,
     /// A fix needs this much surface in the sweep's view, metres (measured
-    /// as [`SURFACE_BIN_M`] bins holding returns): one pillar is too little.
+    /// as [`SURFACE_BIN_M`] bins holding returns): one pillar is too little,
+    /// and with 4 m the seed room's chair seen beside its pillar was once
+    /// taken for the pillar somewhere else (1 wrong fix in 300).
     pub min_surface_m: f64,
     pub rival_separation_m: f64,
     pub rival_separation_rad: f64,
@@ -141,7 +145,7 @@ impl Default for LocalizeParams {
             rival_fit_margin: 0.02,
             keep_fit_margin: 0.25,
             min_agreement: 0.85,
-            min_surface_m: 4.0,
+            min_surface_m: 5.0,
             rival_separation_m: 0.3,
             rival_separation_rad: 10f64.to_radians(),
             rival_check_interval_s: 0.5,
@@ -248,6 +252,9 @@ pub struct GlobalLocalization {
     travelled_m: f64,
     /// Rotation since the last scan with `min_points` usable returns.
     turned_blind_rad: f64,
+    /// The panorama shows less than `min_surface_m`: no fix can come from
+    /// here, so creep on without waiting for the filter.
+    poor_view: bool,
     /// While ambiguous: drive on until `travelled_m` reaches this.
     explore_until_m: f64,
     rivals_checked_s: f64,
@@ -293,6 +300,7 @@ impl GlobalLocalization {
             travelled_m: 0.0,
             turned_blind_rad: 0.0,
             explore_until_m: 0.0,
+            poor_view: false,
             rivals_checked_s: f64::NEG_INFINITY,
             hypotheses: Vec::new(),
             matcher: ScanMatcher::default(),
@@ -332,6 +340,7 @@ impl GlobalLocalization {
         self.travelled_m = 0.0;
         self.turned_blind_rad = 0.0;
         self.explore_until_m = 0.0;
+        self.poor_view = false;
         self.rivals_checked_s = f64::NEG_INFINITY;
         self.hypotheses.clear();
         self.last_odom = None;
@@ -464,6 +473,7 @@ impl GlobalLocalization {
             }
             return false;
         }
+        self.poor_view = surface_in_view_m(&self.panorama(odom_pose)) < self.params.min_surface_m;
         if !self
             .filter
             .update_with_misses(odom_pose, &self.last_points, &self.last_misses)
@@ -482,6 +492,9 @@ impl GlobalLocalization {
         self.last_estimate = Some(e);
         self.estimate_odom = Some(odom_pose);
         self.stable = if e.converged { self.stable + 1 } else { 0 };
+        if e.converged {
+            self.remember(e.pose, odom_pose);
+        }
         if self.stable < self.params.stable_updates.max(1)
             || now_s - self.rivals_checked_s < self.params.rival_check_interval_s
         {
@@ -557,6 +570,20 @@ impl GlobalLocalization {
             self.explore_until_m = self.travelled_m + self.params.explore_m;
         }
         false
+    }
+
+    /// Keep a place the filter settled on open as a hypothesis until the
+    /// beams rule it out: injection can swap the truth for a look-alike
+    /// between checks (an unmapped chair in view made the truth look
+    /// worse), and the judge only weighs the places it is shown.
+    fn remember(&mut self, pose: Pose2, odom_pose: Pose2) {
+        let known = self
+            .hypotheses
+            .iter()
+            .any(|&h| self.near(compose(h, odom_pose), pose));
+        if !known && self.hypotheses.len() < MAX_HYPOTHESES {
+            self.hypotheses.push(compose(pose, inverse(odom_pose)));
+        }
     }
 
     fn near(&self, a: Pose2, b: Pose2) -> bool {
@@ -717,7 +744,7 @@ impl GlobalLocalization {
         // the whole circle, without a usable view (the middle of a big room).
         let blind = self.turned_blind_rad >= self.params.panorama_turn_rad;
         let exploring = self.travelled_m < self.explore_until_m;
-        if (blind || exploring) && self.front_clear {
+        if (blind || exploring || self.poor_view) && self.front_clear {
             LocalizeStep::Drive {
                 v_mps: self.params.creep_mps,
                 omega_radps: 0.0,
