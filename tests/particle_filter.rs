@@ -845,6 +845,21 @@ fn global_localization_in_the_square_room_says_it_is_ambiguous() {
     );
 }
 
+/// In a corner of the square room, template matching proposes the mirror
+/// corners a grid step off; unrefined there, they scored low and the
+/// corner was once claimed (a guess: 1 in 4 right).
+#[test]
+fn a_corner_of_the_square_room_is_not_claimed() {
+    let s = scenario("test-room");
+    let start = Pose2 {
+        x_m: 9.475,
+        y_m: 9.075,
+        theta_rad: 3.1236503233638206,
+    };
+    let r = localize_once(&s, start, 2006, 10.0);
+    assert!(r.done_after_s.is_none(), "claimed a pose: {r:?}");
+}
+
 #[test]
 #[ignore = "the 50-pose figure: run with --release -- --ignored --nocapture"]
 fn global_localization_success_rate_over_50_random_starts() {

@@ -48,6 +48,9 @@ use crate::slam::se2::{compose, inverse, relative};
 const MAX_MODES: usize = 8;
 const MIN_MODE_WEIGHT: f64 = 0.05;
 
+/// The coarse refinement's inlier distance: past a template candidate's
+/// grid step (0.1–0.3 m).
+const COARSE_INLIER_M: f64 = 0.4;
 /// Places kept open at once (a square room has 4; the plant's corridors a few more).
 const MAX_HYPOTHESES: usize = 16;
 /// 10 s of scans at 10 Hz: older ones carry too much odometry drift.
@@ -635,10 +638,19 @@ impl GlobalLocalization {
     /// `guess` refined by scan matching, and the share of `points` on the map from there.
     fn fit(&self, guess: Pose2, points: &[(f64, f64)]) -> (Pose2, f64) {
         let field = self.filter.field();
+        // Coarse, then fine: template candidates sit on a grid, and from a
+        // corner 0.25 m off most points lie past the fine fit's inlier
+        // distance, so it refused, and a rival left unrefined scored low
+        // (a square room's mirror corner lost to the truth that way).
+        let coarse = ScanMatcher {
+            inlier_distance_m: COARSE_INLIER_M,
+            ..self.matcher
+        };
+        let start = coarse.fit(field, guess, points).map_or(guess, |m| m.pose);
         let pose = self
             .matcher
-            .fit(field, guess, points)
-            .map_or(guess, |m| m.pose);
+            .fit(field, start, points)
+            .map_or(start, |m| m.pose);
         let inlier = self.filter.params().fit_inlier_m;
         let (s, c) = pose.theta_rad.sin_cos();
         let on = points
