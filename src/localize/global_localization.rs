@@ -83,7 +83,11 @@ pub struct LocalizeParams {
     /// rim speed (the seed's PIDs manage it) and turns the 240° field of
     /// view through a full circle in about 2.6 s.
     pub spin_radps: f64,
-    /// Forward speed when the scan sees too little.
+    /// Forward speed when the scan sees too little or places are in
+    /// question: 0.7 m/s, 84 % of the seed's 3 km/h, gets past a bare wall
+    /// sooner (0.5 m/s: 276/300 seed-room starts within 10 s, 0.7: 280).
+    /// The URG's 100 ms scan then spans 7 cm, a skew the simulator does not
+    /// model.
     pub creep_mps: f64,
     /// Creep only while nothing is closer than this ahead (±`creep_cone_rad`).
     pub creep_clearance_m: f64,
@@ -136,7 +140,7 @@ impl Default for LocalizeParams {
             candidate_sigma_xy_m: 0.1,
             candidate_sigma_theta_rad: 3f64.to_radians(),
             spin_radps: 0.8,
-            creep_mps: 0.5,
+            creep_mps: 0.7,
             creep_clearance_m: 0.8,
             creep_cone_rad: 45f64.to_radians(),
             min_points: 40,
