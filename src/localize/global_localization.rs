@@ -25,7 +25,10 @@
 //!    them, and the robot creeps `explore_m` on before judging again. If
 //!    even the best place explains the sweep poorly (`min_agreement`), the
 //!    truth may be none of them: uniform particles go back in.
-//! 5. **Done** when no rival is left; from then on
+//!    Every place the filter settles on joins the hypotheses, and while
+//!    the sweep shows less than `min_surface_m` the robot creeps on at once.
+//! 5. **Done** when no rival is left, with the newest second of scans
+//!    fitted from the judged place as the fix; from then on
 //!    [`GlobalLocalization::track`] keeps the pose.
 //! 6. **Failed** when `timeout_s` passes first, with the modes the belief
 //!    was split between (a square room gives four).
@@ -58,10 +61,10 @@ const MAX_SWEEP_SCANS: usize = 100;
 /// Points of the sweep that rival poses are refined on, and beams they are judged on.
 const RIVAL_POINTS: usize = 400;
 const RIVAL_BEAMS_PER_SCAN: usize = 24;
-/// The particle set a fix starts tracking from: about the scan match's error.
 /// The fix is fitted on the newest scans, 1 s at 10 Hz: enough view to
 /// pin the pose, too little motion for odometry to bend it.
 const FIX_SCANS: usize = 10;
+/// The particle set a fix starts tracking from: about the scan match's error.
 const FIX_SIGMA_XY_M: f64 = 0.02;
 const FIX_SIGMA_THETA_RAD: f64 = 0.01;
 /// A return within this of the cast range agrees: 2 cells, past the ±1 %
