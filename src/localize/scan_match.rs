@@ -19,7 +19,9 @@ pub struct LikelihoodField {
     width: usize,
     height: usize,
     resolution_m: f64,
-    origin: (f64, f64, f64),
+    origin: (f64, f64),
+    /// cos and sin of the origin's yaw, once: `sample` is the filter's hot path.
+    yaw_cos_sin: (f64, f64),
     distance_m: Vec<f32>,
 }
 
@@ -47,7 +49,8 @@ impl LikelihoodField {
             width: w,
             height: h,
             resolution_m: grid.resolution_m,
-            origin: (grid.origin_x_m, grid.origin_y_m, grid.origin_yaw_rad),
+            origin: (grid.origin_x_m, grid.origin_y_m),
+            yaw_cos_sin: (grid.origin_yaw_rad.cos(), grid.origin_yaw_rad.sin()),
             distance_m,
         }
     }
@@ -56,14 +59,21 @@ impl LikelihoodField {
         self.resolution_m
     }
 
+    /// A map point in continuous cell coordinates, 0 at the first cell's corner.
+    fn cell_coords(&self, x: f64, y: f64) -> (f64, f64) {
+        let (ox, oy) = self.origin;
+        let (dx, dy) = (x - ox, y - oy);
+        let (c, s) = self.yaw_cos_sin;
+        (
+            (c * dx + s * dy) / self.resolution_m,
+            (-s * dx + c * dy) / self.resolution_m,
+        )
+    }
+
     /// The distance at the cell holding a map point (no interpolation:
     /// cheap, for ray marching).
     pub fn distance_at(&self, x: f64, y: f64) -> Option<f64> {
-        let (ox, oy, yaw) = self.origin;
-        let (dx, dy) = (x - ox, y - oy);
-        let (c, s) = (yaw.cos(), yaw.sin());
-        let u = (c * dx + s * dy) / self.resolution_m;
-        let v = (-s * dx + c * dy) / self.resolution_m;
+        let (u, v) = self.cell_coords(x, y);
         if !(u >= 0.0 && v >= 0.0 && u < self.width as f64 && v < self.height as f64) {
             return None;
         }
@@ -74,12 +84,9 @@ impl LikelihoodField {
 
     /// Bilinear distance and its gradient (per metre) at a map point.
     pub fn sample(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
-        let (ox, oy, yaw) = self.origin;
-        let (dx, dy) = (x - ox, y - oy);
-        let (c, s) = (yaw.cos(), yaw.sin());
-        // Continuous cell coordinates, 0 at the first cell's centre.
-        let u = (c * dx + s * dy) / self.resolution_m - 0.5;
-        let v = (-s * dx + c * dy) / self.resolution_m - 0.5;
+        // 0 at the first cell's centre.
+        let (u, v) = self.cell_coords(x, y);
+        let (u, v) = (u - 0.5, v - 0.5);
         if !(u >= 0.0 && v >= 0.0) {
             return None;
         }
@@ -97,6 +104,7 @@ impl LikelihoodField {
         let du = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) / self.resolution_m;
         let dv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) / self.resolution_m;
         // Back from cell axes to map axes.
+        let (c, s) = self.yaw_cos_sin;
         Some((d, c * du - s * dv, s * du + c * dv))
     }
 }
