@@ -483,7 +483,9 @@ impl GlobalLocalization {
             }
             return false;
         }
-        self.poor_view = surface_in_view_m(&self.panorama(odom_pose)) < self.params.min_surface_m;
+        // Stitched once per scan: for the view test and the rival check.
+        let panorama = self.panorama(odom_pose);
+        self.poor_view = surface_in_view_m(&panorama) < self.params.min_surface_m;
         if !self
             .filter
             .update_with_misses(odom_pose, &self.last_points, &self.last_misses)
@@ -516,7 +518,7 @@ impl GlobalLocalization {
         // sweep at the estimate, at every hypothesis still open and at
         // every place template matching proposes.
         self.rivals_checked_s = now_s;
-        let panorama = subsample(&self.panorama(odom_pose), RIVAL_POINTS);
+        let panorama = subsample(&panorama, RIVAL_POINTS);
         let open: Vec<Pose2> = self
             .hypotheses
             .iter()
