@@ -14,19 +14,20 @@
 //! 3. **Filter** every scan after that ([`ParticleFilter`]); while the
 //!    likelihood has collapsed, recovery particles are drawn around fresh
 //!    candidates too.
-//! 4. **Check for rivals** once the estimate has stayed converged for
-//!    `stable_updates` steps: the filter is overconfident by design, so the
-//!    recent panorama is scan-matched at the estimate, at every hypothesis
-//!    still open and at every template-matching candidate, and each place
-//!    is scored by a beam model ([`BeamCheck`]: do the beams stop where the
-//!    map's walls are?). If another place scores about as well, it is
-//!    ambiguous within sensor range: the places not clearly worse stay open
-//!    as hypotheses (carried by odometry), the filter is re-seeded around
-//!    them, and the robot creeps `explore_m` on before judging again. If
-//!    even the best place explains the sweep poorly (`min_agreement`), the
-//!    truth may be none of them: uniform particles go back in.
-//!    Every place the filter settles on joins the hypotheses, and while
-//!    the sweep shows less than `min_surface_m` the robot creeps on at once.
+//! 4. **Check for rivals** once the estimate has stayed settled (a tight
+//!    cloud, whatever the newest scan fits) for `stable_updates` steps:
+//!    the filter is overconfident by design, so the recent panorama is
+//!    scan-matched at the estimate, at every hypothesis still open and at
+//!    every template-matching candidate, and each place is scored by a
+//!    beam model ([`BeamCheck`]: do the beams stop where the map's walls
+//!    are?). If another place scores about as well, it is ambiguous within
+//!    sensor range: the places not clearly worse stay open as hypotheses
+//!    (carried by odometry), the filter is re-seeded around them, and the
+//!    robot creeps `explore_m` on before judging again. If even the best
+//!    place explains the sweep poorly (`min_agreement`), the truth may be
+//!    none of them: uniform particles go back in. Every place the filter
+//!    settles on joins the hypotheses, and while the sweep shows less than
+//!    `min_surface_m` the robot creeps on at once.
 //! 5. **Done** when no rival is left, with the newest second of scans
 //!    fitted from the judged place as the fix; from then on
 //!    [`GlobalLocalization::track`] keeps the pose.
@@ -97,7 +98,7 @@ pub struct LocalizeParams {
     pub creep_cone_rad: f64,
     /// Fewer usable returns than this and the view is too poor to start from.
     pub min_points: usize,
-    /// Filter steps in a row the estimate must stay converged.
+    /// Filter steps in a row the estimate must stay settled.
     pub stable_updates: usize,
     pub timeout_s: f64,
     /// How often recovery candidates are recomputed while injecting.
@@ -123,8 +124,10 @@ pub struct LocalizeParams {
     pub min_agreement: f64,
     /// A fix needs this much surface in the sweep's view, metres (measured
     /// as [`SURFACE_BIN_M`] bins holding returns): one pillar is too little,
-    /// and with 4 m the seed room's chair seen beside its pillar was once
-    /// taken for the pillar somewhere else (1 wrong fix in 300).
+    /// and a chair unmapped can pass for a mapped pillar, with the true
+    /// place never proposed to the rival check. Over 900 seed-room starts,
+    /// 5 m let 3 such wrong places through, 6 m 1 (and 7 fewer starts
+    /// localized within 10 s); with 4 m, 1 wrong in 300 already.
     pub min_surface_m: f64,
     pub rival_separation_m: f64,
     pub rival_separation_rad: f64,
@@ -155,7 +158,7 @@ impl Default for LocalizeParams {
             rival_fit_margin: 0.02,
             keep_fit_margin: 0.25,
             min_agreement: 0.85,
-            min_surface_m: 5.0,
+            min_surface_m: 6.0,
             rival_separation_m: 0.3,
             rival_separation_rad: 10f64.to_radians(),
             rival_check_interval_s: 0.5,
@@ -465,7 +468,7 @@ impl GlobalLocalization {
             .is_none_or(|d| d > self.params.creep_clearance_m);
     }
 
-    /// A filter step on the newest scan; true once converged for long enough.
+    /// A filter step on the newest scan; true once settled for long enough and judged alone.
     fn localize_with(&mut self, odom_pose: Pose2, now_s: f64) -> bool {
         // Every scan joins the sweep: the panorama the filter starts from,
         // and the local map rival poses are judged on.
@@ -503,8 +506,15 @@ impl GlobalLocalization {
         let e = self.filter.estimate(&self.last_points);
         self.last_estimate = Some(e);
         self.estimate_odom = Some(odom_pose);
-        self.stable = if e.converged { self.stable + 1 } else { 0 };
-        if e.converged {
+        // Settled, not converged: the newest scan's fit is no test of a
+        // place while it looks at something unmapped (the seed room's
+        // chair) or at little of the map; the rival check below weighs the
+        // whole sweep instead. With the one-scan test the robot spun on
+        // while the cloud sat on the truth: 844/900 seed-room starts
+        // localized within 10 s, 871/900 without it (both with a 5 m
+        // `min_surface_m`).
+        self.stable = if e.settled { self.stable + 1 } else { 0 };
+        if e.settled {
             self.remember(e.pose, odom_pose);
         }
         if self.stable < self.params.stable_updates.max(1)

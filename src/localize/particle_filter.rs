@@ -179,6 +179,9 @@ pub struct Estimate {
     pub beams: usize,
     /// The probability that a resampled particle is a random one now.
     pub injection_probability: f64,
+    /// The cloud is tight, holds most of the weight, and the scan had
+    /// enough beams: `converged` but for the newest scan's fit.
+    pub settled: bool,
     pub converged: bool,
 }
 
@@ -685,14 +688,15 @@ impl ParticleFilter {
             fit_fraction,
             beams: beams.len(),
             injection_probability: self.injection_probability(),
+            settled: false,
             converged: false,
         };
-        e.converged = covariance[0][0].sqrt() < pr.converged_sigma_xy_m
+        e.settled = covariance[0][0].sqrt() < pr.converged_sigma_xy_m
             && covariance[1][1].sqrt() < pr.converged_sigma_xy_m
             && e.sigma_theta_rad() < pr.converged_sigma_theta_rad
             && cluster_weight >= pr.converged_min_cluster_weight
-            && fit_fraction >= pr.converged_min_fit_fraction
             && beams.len() >= pr.converged_min_beams;
+        e.converged = e.settled && fit_fraction >= pr.converged_min_fit_fraction;
         e
     }
 
