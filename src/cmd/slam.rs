@@ -11,6 +11,7 @@ use crate::map::Map;
 use crate::robot::Pose2;
 use crate::slam::icp::IcpMetric;
 use crate::slam::log::{self, Log, LogFormat};
+use crate::slam::loop_closure::LoopClosureOptions;
 use crate::slam::mapper::{Mapper, MapperOptions, MotionPrior};
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -48,6 +49,7 @@ pub fn options_for(log: &Log, prior: MotionPrior) -> MapperOptions {
             // points (0.1 m apart) since a scan spans up to 40 m.
             opts.preprocess.split_m = 0.05;
             opts.preprocess.min_spacing_m = 0.1;
+            opts.loop_closure = opts.loop_closure.map(|_| LoopClosureOptions::long_range());
         }
         LogFormat::BreezySlam => {
             // The seed's URG-04LX rule: past 3.5 m the readings are unreliable.

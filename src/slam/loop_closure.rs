@@ -6,10 +6,12 @@
 //!    estimate (`search_radius_m`), at least `min_travel_m` of path ago, the
 //!    nearest few first;
 //! 2. **Coarse search** ([`verify`]): a correlative scan matcher (Olson, "Real-time
-//!    correlative scan matching", ICRA 2009) scores every pose of a window
+//!    correlative scan matching", ICRA 2009) finds the best pose of a window
 //!    (±`window_m`, ±`window_rad`) around the estimate against a
-//!    distance field of the old keyframes' points, so a drift of a metre
-//!    that ICP's basin would not reach is still found;
+//!    distance field of the old keyframes' points, so a drift of metres
+//!    that ICP's basin would not reach is still found. Branch and bound
+//!    over blocks of `BLOCK`² offsets, each bounded by a max-pooled field,
+//!    gives the exhaustive search's answer at a fraction of its cost;
 //! 3. **Refinement**: point-to-line ICP from the best window pose;
 //! 4. **Acceptance test**: enough of the new points land on old walls
 //!    (`min_inlier_fraction`), the residual is small, and the points pin all
@@ -35,11 +37,23 @@ pub struct LoopClosureOptions {
     pub max_candidates: usize,
     /// Keyframes each side of the old one that make its submap.
     pub submap_half_width: usize,
-    /// Correlative search window and steps.
+    /// Correlative search window and steps: the window grows from
+    /// ±`window_m` / ±`window_rad` by `window_growth_m_per_m` /
+    /// `window_growth_rad_per_m` for every metre of path between the two
+    /// keyframes that no closure shortcuts ([`uncorrected_path_m`]), up to
+    /// ±`window_max_m` / ±`window_max_rad`.
     pub window_m: f64,
     pub window_step_m: f64,
     pub window_rad: f64,
     pub window_step_rad: f64,
+    pub window_growth_m_per_m: f64,
+    pub window_growth_rad_per_m: f64,
+    pub window_max_m: f64,
+    pub window_max_rad: f64,
+    /// A scan the front end could not match (kept at its prediction, so
+    /// odometry alone carried it) counts as this much path: in MIT-CSAIL
+    /// such a scan left the pose 21° off within four keyframes.
+    pub failed_match_path_m: f64,
     /// Distance-field cell size and the score's fall-off.
     pub field_resolution_m: f64,
     pub score_sigma_m: f64,
@@ -66,6 +80,15 @@ impl Default for LoopClosureOptions {
             window_step_m: 0.1,
             window_rad: 12f64.to_radians(),
             window_step_rad: 1.5f64.to_radians(),
+            // A fixed window: 3.5 m scans of a plant's repeating bays
+            // match look-alikes in a wide one (`map room` in the simulated
+            // plant with `long_range`'s: max pose error 3.4 m against 1.0 m,
+            // 76 % of cells right against 85 %).
+            window_growth_m_per_m: 0.0,
+            window_growth_rad_per_m: 0.0,
+            window_max_m: 1.0,
+            window_max_rad: 12f64.to_radians(),
+            failed_match_path_m: 0.0,
             field_resolution_m: 0.05,
             score_sigma_m: 0.1,
             min_inlier_fraction: 0.6,
@@ -75,6 +98,98 @@ impl Default for LoopClosureOptions {
             every_keyframes: 1,
             max_search_points: 100,
         }
+    }
+}
+
+impl LoopClosureOptions {
+    /// For long-range scanners (the CARMEN logs' SICK LMS at 20 m), whose
+    /// scans are distinctive enough for a window that grows with drift:
+    /// MIT-CSAIL's central loop comes back 2 m and 20° off after about 45 m
+    /// without a closure, which 4 % and 0.4°/m cover. With the fixed window
+    /// it stayed open and one corridor appeared twice.
+    pub fn long_range() -> LoopClosureOptions {
+        LoopClosureOptions {
+            window_growth_m_per_m: 0.04,
+            window_growth_rad_per_m: 0.4f64.to_radians(),
+            window_max_m: 2.5,
+            window_max_rad: 30f64.to_radians(),
+            failed_match_path_m: 50.0,
+            ..LoopClosureOptions::default()
+        }
+    }
+
+    /// These options with the search window for keyframes `path_m` of
+    /// uncorrected path apart.
+    pub fn widened(&self, path_m: f64) -> LoopClosureOptions {
+        let path_m = path_m.max(0.0);
+        LoopClosureOptions {
+            window_m: (self.window_m + self.window_growth_m_per_m * path_m)
+                .min(self.window_max_m.max(self.window_m)),
+            window_rad: (self.window_rad + self.window_growth_rad_per_m * path_m)
+                .min(self.window_max_rad.max(self.window_rad)),
+            ..*self
+        }
+    }
+}
+
+/// For every keyframe, the path from `from` that no loop closure
+/// shortcuts: the shortest way through the graph where an edge between
+/// consecutive keyframes costs the difference of their `travelled_m` and a
+/// closure (any other edge) costs nothing. Drift grows with it, so the
+/// closure search window does. Keyframes not connected to `from` get infinity.
+pub fn uncorrected_path_m(edges: &[(usize, usize)], travelled_m: &[f64], from: usize) -> Vec<f64> {
+    let n = travelled_m.len();
+    let mut next: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for &(a, b) in edges {
+        if a >= n || b >= n {
+            continue;
+        }
+        let cost = if a.abs_diff(b) == 1 {
+            (travelled_m[a] - travelled_m[b]).abs()
+        } else {
+            0.0
+        };
+        next[a].push((b, cost));
+        next[b].push((a, cost));
+    }
+    let mut dist = vec![f64::INFINITY; n];
+    if from >= n {
+        return dist;
+    }
+    // Dijkstra.
+    let mut done = vec![false; n];
+    let mut queue = std::collections::BinaryHeap::new();
+    dist[from] = 0.0;
+    queue.push(Nearest(0.0, from));
+    while let Some(Nearest(d, i)) = queue.pop() {
+        if std::mem::replace(&mut done[i], true) {
+            continue;
+        }
+        for &(j, c) in &next[i] {
+            if d + c < dist[j] {
+                dist[j] = d + c;
+                queue.push(Nearest(d + c, j));
+            }
+        }
+    }
+    dist
+}
+
+/// A Dijkstra queue entry, ordered so that the smallest distance pops first.
+#[derive(PartialEq)]
+struct Nearest(f64, usize);
+
+impl Eq for Nearest {}
+
+impl PartialOrd for Nearest {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Nearest {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
     }
 }
 
@@ -140,13 +255,20 @@ pub struct OldSubmap {
 
 impl OldSubmap {
     pub fn new(points: Vec<ScanPoint>, opts: &LoopClosureOptions) -> OldSubmap {
-        let field = ScoreField::new(&points, opts.window_m + 0.5, opts);
+        let field = ScoreField::new(&points, FIELD_MARGIN_M, opts);
         OldSubmap {
             target: Target::new(points),
             field,
         }
     }
 }
+
+/// The score field reaches this far past the old points: 5σ, beyond
+/// which a point would score under 4e-6 (off the field it scores 0).
+const FIELD_MARGIN_M: f64 = 0.5;
+
+/// Offsets per side of a branch-and-bound block: 4 × 0.1 m steps.
+const BLOCK: i64 = 4;
 
 /// A distance field of target points, as scores: `exp(−d²/2σ²)`.
 struct ScoreField {
@@ -155,6 +277,13 @@ struct ScoreField {
     width: usize,
     height: usize,
     score: Vec<f32>,
+    /// One block's offsets apart (`window_step_m`), in cells.
+    step_cells: i64,
+    /// `pooled[c]` is the best score at `c + (i, j)·step_cells` over
+    /// `i, j < BLOCK`: a bound on any offset of a block. It spans `pad`
+    /// cells more below and left than `score`, where a block may still reach in.
+    pooled: Vec<f32>,
+    pad: i64,
 }
 
 impl ScoreField {
@@ -184,15 +313,90 @@ impl ScoreField {
         }
         let d = distance_transform(width, height, |x, y| hit[y * width + x]);
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
-        let score = d.iter().map(|&c| (-(c * c) * k).exp() as f32).collect();
+        let score: Vec<f32> = d.iter().map(|&c| (-(c * c) * k).exp() as f32).collect();
+        let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
+        let (pooled, pad) = max_pool(&score, width, height, step_cells);
         Some(ScoreField {
             origin,
             resolution_m: res,
             width,
             height,
             score,
+            step_cells,
+            pooled,
+            pad,
         })
     }
+
+    /// The sum of `map` at `cells` shifted by (ox, oy); cells off the map score 0.
+    fn total(map: &[f32], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+        let mut total = 0.0f32;
+        for &(cx, cy) in cells {
+            let (x, y) = (cx + ox, cy + oy);
+            if x >= 0 && y >= 0 && x < width && y < height {
+                total += map[(y * width + x) as usize];
+            }
+        }
+        total
+    }
+
+    fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+        Self::total(
+            &self.score,
+            self.width as i64,
+            self.height as i64,
+            cells,
+            ox,
+            oy,
+        )
+    }
+
+    /// At least [`Self::score_at`] for every offset of the block from (ox, oy).
+    fn bound_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        Self::total(&self.pooled, w, h, cells, ox + self.pad, oy + self.pad)
+    }
+}
+
+/// `score` max-pooled over `BLOCK` × `BLOCK` samples `step` cells apart,
+/// with `pad` = (BLOCK − 1)·step more cells below and left (see
+/// [`ScoreField::pooled`]); separable, a row pass then a column pass.
+fn max_pool(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<f32>, i64) {
+    let pad = (BLOCK - 1) * step;
+    let (w, h) = (width as i64, height as i64);
+    let (pw, ph) = (w + pad, h + pad);
+    let at = |x: i64, y: i64| {
+        if x >= 0 && y >= 0 && x < w && y < h {
+            score[(y * w + x) as usize]
+        } else {
+            0.0
+        }
+    };
+    // Rows: tmp over x in −pad..w, y in 0..h.
+    let mut rows = vec![0.0f32; (pw * h) as usize];
+    for y in 0..h {
+        for x in -pad..w {
+            let m = (0..BLOCK).map(|i| at(x + i * step, y)).fold(0.0, f32::max);
+            rows[(y * pw + x + pad) as usize] = m;
+        }
+    }
+    let row_at = |x: i64, y: i64| {
+        if y >= 0 && y < h {
+            rows[(y * pw + x) as usize]
+        } else {
+            0.0
+        }
+    };
+    let mut pooled = vec![0.0f32; (pw * ph) as usize];
+    for y in -pad..h {
+        for x in 0..pw {
+            let m = (0..BLOCK)
+                .map(|j| row_at(x, y + j * step))
+                .fold(0.0, f32::max);
+            pooled[((y + pad) * pw + x) as usize] = m;
+        }
+    }
+    (pooled, pad)
 }
 
 /// Coarse-to-fine check that the new keyframe's points (robot frame) fit
@@ -206,54 +410,9 @@ pub fn verify(
     if new_points.len() < 20 || old.target.points.len() < 20 {
         return Err(Rejection::TooFewPoints);
     }
-    // Step 2: correlative search over the window, on at most
-    // `max_search_points` of the new points.
+    // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
-    let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
-    let res = field.resolution_m;
-    let cells_step = (opts.window_step_m / res).round().max(1.0) as i64;
-    let reach = (opts.window_m / opts.window_step_m).round() as i64;
-    let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
-    let mut best = (f64::NEG_INFINITY, guess);
-    let mut cells: Vec<(i64, i64)> = Vec::with_capacity(new_points.len());
-    for kt in -turns..=turns {
-        let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
-        let (s, c) = theta.sin_cos();
-        cells.clear();
-        for p in new_points.iter().step_by(stride) {
-            let x = guess.x_m + c * p.x_m - s * p.y_m;
-            let y = guess.y_m + s * p.x_m + c * p.y_m;
-            cells.push((
-                ((x - field.origin[0]) / res).floor() as i64,
-                ((y - field.origin[1]) / res).floor() as i64,
-            ));
-        }
-        for ky in -reach..=reach {
-            for kx in -reach..=reach {
-                let (ox, oy) = (kx * cells_step, ky * cells_step);
-                let mut total = 0.0f32;
-                for &(cx, cy) in &cells {
-                    let (x, y) = (cx + ox, cy + oy);
-                    if x >= 0 && y >= 0 && (x as usize) < field.width && (y as usize) < field.height
-                    {
-                        total += field.score[y as usize * field.width + x as usize];
-                    }
-                }
-                // Ties go to the smaller correction.
-                let total = f64::from(total) - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
-                if total > best.0 {
-                    best = (
-                        total,
-                        Pose2 {
-                            x_m: guess.x_m + ox as f64 * res,
-                            y_m: guess.y_m + oy as f64 * res,
-                            theta_rad: se2::wrap(theta),
-                        },
-                    );
-                }
-            }
-        }
-    }
+    let start = correlative_search(field, new_points, guess, opts);
 
     // Step 3: refine with point-to-line ICP, wide then tight.
     let target = &old.target;
@@ -262,7 +421,7 @@ pub fn verify(
         max_correspondence_m: 2.0 * opts.window_step_m,
         ..IcpOptions::default()
     };
-    let r = icp::align(new_points, target, best.1, &coarse).ok_or(Rejection::IcpFailed)?;
+    let r = icp::align(new_points, target, start, &coarse).ok_or(Rejection::IcpFailed)?;
     let fine = IcpOptions {
         max_correspondence_m: 0.15,
         ..coarse
@@ -286,9 +445,230 @@ pub fn verify(
     })
 }
 
+/// The best pose of the window around `guess` for `new_points` (robot
+/// frame) on `field`, on at most `max_search_points` of them, by branch
+/// and bound: every block of offsets (each rotation) gets its pooled
+/// bound, and blocks are searched best bound first until no bound beats
+/// the best score. Ties go to the smaller correction.
+fn correlative_search(
+    field: &ScoreField,
+    new_points: &[ScanPoint],
+    guess: Pose2,
+    opts: &LoopClosureOptions,
+) -> Pose2 {
+    let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
+    let res = field.resolution_m;
+    let cells_step = field.step_cells;
+    let reach = (opts.window_m / opts.window_step_m).round() as i64;
+    let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
+    let rotated: Vec<Vec<(i64, i64)>> = (-turns..=turns)
+        .map(|kt| {
+            let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
+            let (s, c) = theta.sin_cos();
+            new_points
+                .iter()
+                .step_by(stride)
+                .map(|p| {
+                    let x = guess.x_m + c * p.x_m - s * p.y_m;
+                    let y = guess.y_m + s * p.x_m + c * p.y_m;
+                    (
+                        ((x - field.origin[0]) / res).floor() as i64,
+                        ((y - field.origin[1]) / res).floor() as i64,
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let mut blocks: Vec<(f32, i64, i64, i64)> = Vec::new();
+    for (t, cells) in rotated.iter().enumerate() {
+        for ky in (-reach..=reach).step_by(BLOCK as usize) {
+            for kx in (-reach..=reach).step_by(BLOCK as usize) {
+                let bound = field.bound_at(cells, kx * cells_step, ky * cells_step);
+                blocks.push((bound, t as i64 - turns, kx, ky));
+            }
+        }
+    }
+    blocks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut best = (f64::NEG_INFINITY, guess);
+    for &(bound, kt, kx0, ky0) in &blocks {
+        if f64::from(bound) <= best.0 {
+            break;
+        }
+        let cells = &rotated[(kt + turns) as usize];
+        for ky in ky0..(ky0 + BLOCK).min(reach + 1) {
+            for kx in kx0..(kx0 + BLOCK).min(reach + 1) {
+                let (ox, oy) = (kx * cells_step, ky * cells_step);
+                let total = field.score_at(cells, ox, oy);
+                // Ties go to the smaller correction.
+                let total = f64::from(total) - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
+                if total > best.0 {
+                    best = (
+                        total,
+                        Pose2 {
+                            x_m: guess.x_m + ox as f64 * res,
+                            y_m: guess.y_m + oy as f64 * res,
+                            theta_rad: se2::wrap(
+                                guess.theta_rad + kt as f64 * opts.window_step_rad,
+                            ),
+                        },
+                    );
+                }
+            }
+        }
+    }
+    best.1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+
+    fn point(x_m: f64, y_m: f64) -> ScanPoint {
+        ScanPoint {
+            x_m,
+            y_m,
+            nx: 0.0,
+            ny: 0.0,
+            weight: 1.0,
+        }
+    }
+
+    /// Every pose of the window, scored as the branch and bound scores it.
+    fn exhaustive_search(
+        field: &ScoreField,
+        points: &[ScanPoint],
+        guess: Pose2,
+        opts: &LoopClosureOptions,
+    ) -> Pose2 {
+        let res = field.resolution_m;
+        let reach = (opts.window_m / opts.window_step_m).round() as i64;
+        let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
+        let stride = points.len().div_ceil(opts.max_search_points.max(1));
+        let mut best = (f64::NEG_INFINITY, guess);
+        for kt in -turns..=turns {
+            let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
+            let (s, c) = theta.sin_cos();
+            let cells: Vec<(i64, i64)> = points
+                .iter()
+                .step_by(stride)
+                .map(|p| {
+                    let x = guess.x_m + c * p.x_m - s * p.y_m;
+                    let y = guess.y_m + s * p.x_m + c * p.y_m;
+                    (
+                        ((x - field.origin[0]) / res).floor() as i64,
+                        ((y - field.origin[1]) / res).floor() as i64,
+                    )
+                })
+                .collect();
+            for ky in -reach..=reach {
+                for kx in -reach..=reach {
+                    let (ox, oy) = (kx * field.step_cells, ky * field.step_cells);
+                    let total = f64::from(field.score_at(&cells, ox, oy))
+                        - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
+                    if total > best.0 {
+                        best = (
+                            total,
+                            Pose2 {
+                                x_m: guess.x_m + ox as f64 * res,
+                                y_m: guess.y_m + oy as f64 * res,
+                                theta_rad: se2::wrap(theta),
+                            },
+                        );
+                    }
+                }
+            }
+        }
+        best.1
+    }
+
+    #[test]
+    fn branch_and_bound_finds_the_exhaustive_searchs_pose() {
+        let mut rng = StdRng::seed_from_u64(7);
+        // Walls of a 6 m × 4 m room with a box in it, as old points.
+        let mut old = Vec::new();
+        for i in 0..=120 {
+            let t = f64::from(i) * 0.05;
+            old.push(point(t, 0.0));
+            old.push(point(t, 4.0));
+        }
+        for i in 0..=80 {
+            let t = f64::from(i) * 0.05;
+            old.push(point(0.0, t));
+            old.push(point(6.0, t));
+        }
+        for i in 0..=10 {
+            old.push(point(2.0 + f64::from(i) * 0.05, 1.5));
+        }
+        let opts = LoopClosureOptions::long_range().widened(40.0);
+        let field = ScoreField::new(&old, FIELD_MARGIN_M, &opts).expect("a field");
+        for trial in 0..20 {
+            let truth = Pose2 {
+                x_m: rng.random_range(1.5..4.5),
+                y_m: rng.random_range(1.0..3.0),
+                theta_rad: rng.random_range(-3.0..3.0),
+            };
+            // The old points seen from `truth`, with noise, a few outliers:
+            // half of them, so the search sees a partial view.
+            let inv = se2::inverse(truth);
+            let mut new: Vec<ScanPoint> = Vec::new();
+            for p in &old {
+                if !rng.random_bool(0.5) {
+                    continue;
+                }
+                let q = se2::compose(
+                    inv,
+                    Pose2 {
+                        x_m: p.x_m,
+                        y_m: p.y_m,
+                        theta_rad: 0.0,
+                    },
+                );
+                new.push(point(
+                    q.x_m + rng.random_range(-0.02..0.02),
+                    q.y_m + rng.random_range(-0.02..0.02),
+                ));
+            }
+            new.extend(
+                (0..10).map(|_| point(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0))),
+            );
+            let guess = Pose2 {
+                x_m: truth.x_m + rng.random_range(-2.0..2.0),
+                y_m: truth.y_m + rng.random_range(-2.0..2.0),
+                theta_rad: truth.theta_rad + rng.random_range(-0.4..0.4),
+            };
+            let fast = correlative_search(&field, &new, guess, &opts);
+            let slow = exhaustive_search(&field, &new, guess, &opts);
+            assert_eq!(fast, slow, "trial {trial}");
+        }
+    }
+
+    #[test]
+    fn a_closure_shortcuts_the_uncorrected_path_and_the_window_grows_with_it() {
+        // Six keyframes 1 m apart; a closure ties 0 to 4.
+        let travelled = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let edges = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (0, 4)];
+        let d = uncorrected_path_m(&edges, &travelled, 5);
+        assert_eq!(d, vec![1.0, 2.0, 3.0, 2.0, 1.0, 0.0]);
+        // Without the closure, the plain path; unconnected keyframes are infinitely far.
+        let d = uncorrected_path_m(&edges[..3], &travelled, 0);
+        assert_eq!(&d[..4], &[0.0, 1.0, 2.0, 3.0]);
+        assert!(d[4].is_infinite() && d[5].is_infinite());
+
+        let lr = LoopClosureOptions::long_range();
+        let w = lr.widened(10.0);
+        assert!((w.window_m - (lr.window_m + 0.4)).abs() < 1e-12);
+        assert!((w.window_rad - (lr.window_rad + 4f64.to_radians())).abs() < 1e-12);
+        let w = lr.widened(1e9);
+        assert_eq!(
+            (w.window_m, w.window_rad),
+            (lr.window_max_m, lr.window_max_rad)
+        );
+        // The default window is fixed.
+        let fixed = LoopClosureOptions::default();
+        assert_eq!(fixed.widened(1e9), fixed);
+    }
 
     #[test]
     fn candidates_skip_recent_and_far_keyframes() {

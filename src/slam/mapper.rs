@@ -165,6 +165,10 @@ pub struct Mapper {
     keyframes: Vec<Keyframe>,
     /// Path length up to each keyframe.
     travelled_m: Vec<f64>,
+    /// Per keyframe, path length plus `failed_match_path_m` for every scan
+    /// kept at its prediction so far: what the closure window grows with.
+    drift_path_m: Vec<f64>,
+    failed_matches: usize,
     submap: Target,
     scans: Vec<ScanRecord>,
     last_pose: Pose2,
@@ -184,6 +188,8 @@ impl Mapper {
             graph: PoseGraph::new(),
             keyframes: Vec::new(),
             travelled_m: Vec::new(),
+            drift_path_m: Vec::new(),
+            failed_matches: 0,
             submap: Target::default(),
             scans: Vec::new(),
             last_pose: Pose2::default(),
@@ -242,6 +248,7 @@ impl Mapper {
                 }
                 None => {
                     self.stats.match_failed += 1;
+                    self.failed_matches += 1;
                     predicted
                 }
             }
@@ -295,6 +302,10 @@ impl Mapper {
         }
         self.keyframes.push(Keyframe { features });
         self.travelled_m.push(self.path_m);
+        let failed_path_m = self.opts.loop_closure.map_or(0.0, |lc| {
+            lc.failed_match_path_m * self.failed_matches as f64
+        });
+        self.drift_path_m.push(self.path_m + failed_path_m);
         self.since_closure = self.since_closure.saturating_add(1);
 
         // Step 5: loop closure.
@@ -310,6 +321,12 @@ impl Mapper {
         let started = std::time::Instant::now();
         let poses: Vec<Pose2> = self.graph.nodes.iter().map(|n| n.pose).collect();
         let found = loop_closure::candidates(&poses, &self.travelled_m, k, lc);
+        if found.is_empty() {
+            self.stats.loop_closure_s += started.elapsed().as_secs_f64();
+            return;
+        }
+        let edges: Vec<(usize, usize)> = self.graph.edges.iter().map(|e| (e.from, e.to)).collect();
+        let uncorrected = loop_closure::uncorrected_path_m(&edges, &self.drift_path_m, k);
         let mut accepted = false;
         for j in found {
             report.closures_tried += 1;
@@ -332,7 +349,8 @@ impl Mapper {
                 self.old_submaps.insert(j, OldSubmap::new(points, lc));
             }
             let old = &self.old_submaps[&j];
-            match loop_closure::verify(&self.keyframes[k].features, poses[k], old, lc) {
+            let window = lc.widened(uncorrected[j]);
+            match loop_closure::verify(&self.keyframes[k].features, poses[k], old, &window) {
                 Ok(v) => {
                     let edge = self.graph.edges.len();
                     self.graph
