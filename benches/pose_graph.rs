@@ -3,6 +3,10 @@
 //!
 //! Graphs:
 //! * `tests/fixtures/g2o/w100.g2o.gz` (stored; GTSAM's w100, 100 poses);
+//! * MIT-CSAIL's keyframe graph as rover's SLAM builds it from
+//!   `../shared/data/slam_mit_csail/mit-csail.clf.gz` (when that is there),
+//!   nodes at the scan-matched chain, every closure edge kept: what
+//!   `rover slam LOG --graph G.g2o` writes;
 //! * any further g2o files named in `ROVER_G2O_BENCH` (colon-separated), e.g.
 //!   GTSAM's w10000 (10,000 poses, 64,311 edges: too large to store here),
 //!   made by
@@ -16,7 +20,9 @@
 //! figures on the same file. Run: `cargo bench --bench pose_graph`.
 
 use criterion::{BatchSize, Criterion};
+use rover::cmd::slam;
 use rover::slam::g2o;
+use rover::slam::mapper::MotionPrior;
 use rover::slam::pose_graph::{OptimizeOptions, PoseGraph};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -45,14 +51,29 @@ fn main() {
     if let Some(extra) = std::env::var_os("ROVER_G2O_BENCH") {
         paths.extend(std::env::split_paths(&extra));
     }
-    let opts = OptimizeOptions::default();
-    let mut c = Criterion::default().configure_from_args();
-    for path in &paths {
-        let graph = load(path);
+    let mut graphs: Vec<(String, PoseGraph)> = Vec::new();
+    let mit = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/slam_mit_csail/mit-csail.clf.gz");
+    if mit.exists() {
+        let bytes = slam::read_log(&mit).expect("the MIT-CSAIL log reads");
+        let log = rover::slam::log::parse(&bytes).expect("the MIT-CSAIL log parses");
+        let opts = slam::options_for(&log, MotionPrior::Odometry);
+        let r = slam::replay(log, opts);
+        graphs.push((
+            "mit-csail keyframes".into(),
+            slam::unoptimised(&r.mapper.graph),
+        ));
+    }
+    graphs.extend(paths.iter().map(|path| {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        (name, load(path))
+    }));
+    let opts = OptimizeOptions::default();
+    let mut c = Criterion::default().configure_from_args();
+    for (name, graph) in &graphs {
         // One run, reported as the CLI reports it.
         let mut once = graph.clone();
         let start = Instant::now();

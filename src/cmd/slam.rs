@@ -358,7 +358,9 @@ fn picture(r: &Replay) -> Picture {
 /// The graph as a back end receives it: nodes at the chain of scan-matched
 /// steps (no loop closure applied), every edge kept. This is what
 /// `rover slam --optimize` and GTSAM are benchmarked on.
-fn unoptimised(graph: &crate::slam::pose_graph::PoseGraph) -> crate::slam::pose_graph::PoseGraph {
+pub fn unoptimised(
+    graph: &crate::slam::pose_graph::PoseGraph,
+) -> crate::slam::pose_graph::PoseGraph {
     let mut g = graph.clone();
     for k in 1..g.nodes.len() {
         if let Some(e) = graph.edges.iter().find(|e| e.from == k - 1 && e.to == k) {
