@@ -340,6 +340,49 @@ impl ScoreField {
         total
     }
 
+    /// The cells `points` (robot frame) fall in from `origin`'s position
+    /// turned to `theta_rad`.
+    fn cells_of<'a>(
+        &self,
+        points: impl Iterator<Item = &'a ScanPoint>,
+        origin: Pose2,
+        theta_rad: f64,
+    ) -> Vec<(i64, i64)> {
+        let (s, c) = theta_rad.sin_cos();
+        let res = self.resolution_m;
+        points
+            .map(|p| {
+                let x = origin.x_m + c * p.x_m - s * p.y_m;
+                let y = origin.y_m + s * p.x_m + c * p.y_m;
+                (
+                    ((x - self.origin[0]) / res).floor() as i64,
+                    ((y - self.origin[1]) / res).floor() as i64,
+                )
+            })
+            .collect()
+    }
+
+    /// The score of the window pose `[kx, ky, kt]` steps from `guess`
+    /// (`cells` being the points at its rotation), less a hair per step so
+    /// that ties go to the smaller correction; and that pose.
+    fn offset_score(
+        &self,
+        cells: &[(i64, i64)],
+        guess: Pose2,
+        opts: &LoopClosureOptions,
+        [kx, ky, kt]: [i64; 3],
+    ) -> (f64, Pose2) {
+        let (ox, oy) = (kx * self.step_cells, ky * self.step_cells);
+        let total =
+            f64::from(self.score_at(cells, ox, oy)) - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
+        let pose = Pose2 {
+            x_m: guess.x_m + ox as f64 * self.resolution_m,
+            y_m: guess.y_m + oy as f64 * self.resolution_m,
+            theta_rad: se2::wrap(guess.theta_rad + kt as f64 * opts.window_step_rad),
+        };
+        (total, pose)
+    }
+
     fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         Self::total(
             &self.score,
@@ -457,26 +500,13 @@ fn correlative_search(
     opts: &LoopClosureOptions,
 ) -> Pose2 {
     let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
-    let res = field.resolution_m;
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
     let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
     let rotated: Vec<Vec<(i64, i64)>> = (-turns..=turns)
         .map(|kt| {
             let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
-            let (s, c) = theta.sin_cos();
-            new_points
-                .iter()
-                .step_by(stride)
-                .map(|p| {
-                    let x = guess.x_m + c * p.x_m - s * p.y_m;
-                    let y = guess.y_m + s * p.x_m + c * p.y_m;
-                    (
-                        ((x - field.origin[0]) / res).floor() as i64,
-                        ((y - field.origin[1]) / res).floor() as i64,
-                    )
-                })
-                .collect()
+            field.cells_of(new_points.iter().step_by(stride), guess, theta)
         })
         .collect();
     let mut blocks: Vec<(f32, i64, i64, i64)> = Vec::new();
@@ -497,21 +527,9 @@ fn correlative_search(
         let cells = &rotated[(kt + turns) as usize];
         for ky in ky0..(ky0 + BLOCK).min(reach + 1) {
             for kx in kx0..(kx0 + BLOCK).min(reach + 1) {
-                let (ox, oy) = (kx * cells_step, ky * cells_step);
-                let total = field.score_at(cells, ox, oy);
-                // Ties go to the smaller correction.
-                let total = f64::from(total) - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
-                if total > best.0 {
-                    best = (
-                        total,
-                        Pose2 {
-                            x_m: guess.x_m + ox as f64 * res,
-                            y_m: guess.y_m + oy as f64 * res,
-                            theta_rad: se2::wrap(
-                                guess.theta_rad + kt as f64 * opts.window_step_rad,
-                            ),
-                        },
-                    );
+                let scored = field.offset_score(cells, guess, opts, [kx, ky, kt]);
+                if scored.0 > best.0 {
+                    best = scored;
                 }
             }
         }
@@ -542,40 +560,18 @@ mod tests {
         guess: Pose2,
         opts: &LoopClosureOptions,
     ) -> Pose2 {
-        let res = field.resolution_m;
         let reach = (opts.window_m / opts.window_step_m).round() as i64;
         let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
         let stride = points.len().div_ceil(opts.max_search_points.max(1));
         let mut best = (f64::NEG_INFINITY, guess);
         for kt in -turns..=turns {
             let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
-            let (s, c) = theta.sin_cos();
-            let cells: Vec<(i64, i64)> = points
-                .iter()
-                .step_by(stride)
-                .map(|p| {
-                    let x = guess.x_m + c * p.x_m - s * p.y_m;
-                    let y = guess.y_m + s * p.x_m + c * p.y_m;
-                    (
-                        ((x - field.origin[0]) / res).floor() as i64,
-                        ((y - field.origin[1]) / res).floor() as i64,
-                    )
-                })
-                .collect();
+            let cells = field.cells_of(points.iter().step_by(stride), guess, theta);
             for ky in -reach..=reach {
                 for kx in -reach..=reach {
-                    let (ox, oy) = (kx * field.step_cells, ky * field.step_cells);
-                    let total = f64::from(field.score_at(&cells, ox, oy))
-                        - 1e-6 * ((kx * kx + ky * ky + kt * kt) as f64);
-                    if total > best.0 {
-                        best = (
-                            total,
-                            Pose2 {
-                                x_m: guess.x_m + ox as f64 * res,
-                                y_m: guess.y_m + oy as f64 * res,
-                                theta_rad: se2::wrap(theta),
-                            },
-                        );
+                    let scored = field.offset_score(&cells, guess, opts, [kx, ky, kt]);
+                    if scored.0 > best.0 {
+                        best = scored;
                     }
                 }
             }
