@@ -1,9 +1,7 @@
 //! SLAM on recorded and synthetic data: the log readers on the real logs in
 //! `../shared/data`, ICP on real URG-04LX scans, loop closure on a synthetic
-//! loop with drifting odometry, and the `rover slam` command.
-//!
-//! The figure runs (whole logs with pictures) are `#[ignore]`d: run them
-//! with `cargo test --release --test slam -- --ignored --nocapture`.
+//! loop with drifting odometry, the whole MIT-CSAIL log (its central loop
+//! must close), and the `rover slam` command.
 
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
@@ -389,10 +387,9 @@ fn rover_slam_writes_the_map_the_poses_and_the_picture() {
 }
 
 /// MIT-CSAIL raw log, the whole of it, loop closure on: a building-sized map
-/// (the CSAIL floor is about 80 m x 60 m), and the closures agree with the
-/// optimised graph. Slow in the dev profile: run with `--ignored`.
+/// (the CSAIL floor is about 80 m x 60 m), the closures agree with the
+/// optimised graph, and the central loop is closed (6 s in the dev profile).
 #[test]
-#[ignore = "whole-log figure run; cargo test --release --test slam -- --ignored"]
 fn mit_csail_map_has_a_sane_extent_and_consistent_closures() {
     let log = log::parse(&read("slam_mit_csail/mit-csail.clf.gz")).unwrap();
     let opts = rover::cmd::slam::options_for(&log, rover::slam::mapper::MotionPrior::Odometry);
@@ -409,6 +406,20 @@ fn mit_csail_map_has_a_sane_extent_and_consistent_closures() {
     assert!(r.closure_after_m.len() >= 5);
     let mean = r.closure_after_m.iter().sum::<f64>() / r.closure_after_m.len() as f64;
     assert!(mean < 0.05, "closure residual {mean} m");
+    // With the central loop left open, one corridor and part of the
+    // courtyard are mapped twice: 1,006-1,029 m² of free floor in the maps
+    // that did so, 859 m² in the one that closed it.
+    let g = &r.grid;
+    let free = (0..g.height)
+        .flat_map(|y| (0..g.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| g.is_free(x, y))
+        .count();
+    let free_m2 = free as f64 * g.resolution_m * g.resolution_m;
+    eprintln!("MIT: {free_m2:.0} m² free");
+    assert!(
+        free_m2 < 930.0,
+        "{free_m2:.0} m² of free floor: a loop left open?"
+    );
 }
 
 #[test]
