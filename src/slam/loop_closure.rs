@@ -255,7 +255,7 @@ pub struct OldSubmap {
 
 impl OldSubmap {
     pub fn new(points: Vec<ScanPoint>, opts: &LoopClosureOptions) -> OldSubmap {
-        let field = ScoreField::new(&points, FIELD_MARGIN_M, opts);
+        let field = ScoreField::new(&points, opts);
         OldSubmap {
             target: Target::new(points),
             field,
@@ -287,7 +287,8 @@ struct ScoreField {
 }
 
 impl ScoreField {
-    fn new(points: &[ScanPoint], margin_m: f64, opts: &LoopClosureOptions) -> Option<ScoreField> {
+    fn new(points: &[ScanPoint], opts: &LoopClosureOptions) -> Option<ScoreField> {
+        let margin_m = FIELD_MARGIN_M;
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in points {
             lo = [lo[0].min(p.x_m), lo[1].min(p.y_m)];
@@ -598,7 +599,7 @@ mod tests {
             old.push(point(2.0 + f64::from(i) * 0.05, 1.5));
         }
         let opts = LoopClosureOptions::long_range().widened(40.0);
-        let field = ScoreField::new(&old, FIELD_MARGIN_M, &opts).expect("a field");
+        let field = ScoreField::new(&old, &opts).expect("a field");
         for trial in 0..20 {
             let truth = Pose2 {
                 x_m: rng.random_range(1.5..4.5),
