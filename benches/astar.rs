@@ -22,7 +22,7 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/movingai");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/movingai");
 const MAPS: [&str; 2] = ["8room_000", "Berlin_0_512"];
 const STRAIGHT: u64 = 1_136_689;
 const DIAGONAL: u64 = 1_607_521;

@@ -22,7 +22,7 @@ const PAIRS: usize = 50;
 
 fn pairs() -> Option<Vec<(Vec<ScanPoint>, Target, Pose2)>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/hokuyo_urg04lx/breezyslam_exp1.dat");
+        .join("tests/data/hokuyo_urg04lx/breezyslam_exp1.dat");
     let bytes = std::fs::read(path).ok()?;
     let log = log::parse(&bytes).ok()?;
     let opts = PreprocessOptions {
@@ -45,7 +45,7 @@ fn pairs() -> Option<Vec<(Vec<ScanPoint>, Target, Pose2)>> {
 
 fn bench(c: &mut Criterion) {
     let Some(pairs) = pairs() else {
-        eprintln!("icp bench: ../shared/data/hokuyo_urg04lx/breezyslam_exp1.dat missing, skipped");
+        eprintln!("icp bench: tests/data/hokuyo_urg04lx/breezyslam_exp1.dat missing, skipped");
         return;
     };
     let metrics = [IcpMetric::PointToPoint, IcpMetric::PointToLine];

@@ -4,7 +4,7 @@
 //! Graphs:
 //! * `tests/fixtures/g2o/w100.g2o.gz` (stored; GTSAM's w100, 100 poses);
 //! * MIT-CSAIL's keyframe graph as rover's SLAM builds it from
-//!   `../shared/data/slam_mit_csail/mit-csail.clf.gz` (when that is there),
+//!   `tests/data/slam_mit_csail/mit-csail.clf.gz` (when that is there),
 //!   nodes at the scan-matched chain, every closure edge kept: what
 //!   `rover slam LOG --graph G.g2o` writes;
 //! * any further g2o files named in `ROVER_G2O_BENCH` (colon-separated), e.g.
@@ -53,7 +53,7 @@ fn main() {
     }
     let mut graphs: Vec<(String, PoseGraph)> = Vec::new();
     let mit = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/slam_mit_csail/mit-csail.clf.gz");
+        .join("tests/data/slam_mit_csail/mit-csail.clf.gz");
     if mit.exists() {
         let bytes = slam::read_log(&mit).expect("the MIT-CSAIL log reads");
         let log = rover::slam::log::parse(&bytes).expect("the MIT-CSAIL log parses");

@@ -18,10 +18,10 @@ const FREE_PIXEL: u8 = 254;
 
 /// (name, path from the crate root) of the maps timed.
 const MAPS: [(&str, &str); 3] = [
-    ("depot", "../shared/data/ros_maps/nav2_depot/depot.pgm"),
+    ("depot", "tests/data/ros_maps/nav2_depot/depot.pgm"),
     (
         "turtlebot3_world",
-        "../shared/data/ros_maps/turtlebot3_world/map.pgm",
+        "tests/data/ros_maps/turtlebot3_world/map.pgm",
     ),
     ("plant", "maps/plant.pgm"),
 ];

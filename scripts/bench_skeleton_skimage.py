@@ -32,8 +32,8 @@ TARGET_S = 0.2
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 MAPS = {
-    "depot": ROOT.parent / "shared/data/ros_maps/nav2_depot/depot.pgm",
-    "turtlebot3_world": ROOT.parent / "shared/data/ros_maps/turtlebot3_world/map.pgm",
+    "depot": ROOT / "tests/data/ros_maps/nav2_depot/depot.pgm",
+    "turtlebot3_world": ROOT / "tests/data/ros_maps/turtlebot3_world/map.pgm",
     "plant": ROOT / "maps/plant.pgm",
 }
 METHODS = {

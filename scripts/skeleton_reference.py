@@ -51,7 +51,7 @@ DISTANCE_MAX_SIDE_PX = 48
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "tests" / "fixtures" / "skeleton"
-ROS_MAPS = ROOT.parent / "shared" / "data" / "ros_maps"
+ROS_MAPS = ROOT / "tests" / "data" / "ros_maps"
 
 
 def read_pgm(path):

@@ -109,7 +109,7 @@ fn map_info_describes_the_plant_bundle() {
 
 #[test]
 fn map_info_reads_the_ros_maps() {
-    let data = shared_data().join("ros_maps");
+    let data = test_data().join("ros_maps");
     let r = rover(&[
         "map",
         "info",

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/movingai");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/movingai");
 
 const TOLERANCE: f64 = 1e-6;
 

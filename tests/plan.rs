@@ -126,8 +126,8 @@ fn a_map_with_no_free_space_is_refused() {
 
 #[test]
 fn roadmaps_of_real_maps_have_nodes_and_edges() {
-    let depot = shared_data().join("ros_maps/nav2_depot/depot.yaml");
-    let turtle = shared_data().join("ros_maps/turtlebot3_world/map.yaml");
+    let depot = test_data().join("ros_maps/nav2_depot/depot.yaml");
+    let turtle = test_data().join("ros_maps/turtlebot3_world/map.yaml");
     for map in [root().join("maps/plant.yaml"), depot, turtle] {
         let r = rover(&["map", "roadmap", map.to_str().unwrap(), "--json"]);
         assert_eq!(r.code, 0, "{}: {}", map.display(), r.stderr);

@@ -1,5 +1,5 @@
 //! SLAM on recorded and synthetic data: the log readers on the real logs in
-//! `../shared/data`, ICP on real URG-04LX scans, loop closure on a synthetic
+//! `tests/data`, ICP on real URG-04LX scans, loop closure on a synthetic
 //! loop with drifting odometry, the whole MIT-CSAIL log (its central loop
 //! must close), and the `rover slam` command.
 
@@ -17,11 +17,11 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/")).join(rel)
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/")).join(rel)
 }
 
 fn read(rel: &str) -> Vec<u8> {
-    rover::cmd::slam::read_log(&data(rel)).expect("shared data present")
+    rover::cmd::slam::read_log(&data(rel)).expect("tests/data holds the log")
 }
 
 #[test]

@@ -8,11 +8,10 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Third-party test data (never edited, never copied into the repo).
-pub fn shared_data() -> PathBuf {
-    std::env::var_os("ROVER_SHARED_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared/data"))
+/// Third-party test data, vendored unedited with its sources and licences
+/// (`tests/data/SOURCES.md`), so the suite passes on a bare clone.
+pub fn test_data() -> PathBuf {
+    root().join("tests/data")
 }
 
 #[must_use]
