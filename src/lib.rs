@@ -13,6 +13,7 @@ pub mod exec;
 pub mod localize;
 pub mod map;
 pub mod mission;
+pub mod modules;
 pub mod places;
 pub mod plan;
 pub mod profile;

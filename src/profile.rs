@@ -2,7 +2,9 @@
 //! and §4–5); a profile file (`robots/NAME.yaml`) overrides only what differs.
 
 use crate::diagnostic::Diagnostic;
+use crate::modules::ModuleSet;
 use serde::{Deserialize, Serialize};
+use serde_saphyr::Spanned;
 use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +41,63 @@ pub struct RobotProfile {
     pub ble: BleProfile,
     /// Rotation rate used for time estimates of spins. Not in the seed.
     pub estimate_turn_rate_deg_s: f64,
+    /// Which implementation fills each algorithm slot; what is left out is
+    /// the seed's method (`rover modules` lists them all).
+    pub modules: ModulesSection,
+}
+
+/// The `modules:` section as written, with where each name stands in the
+/// file, so a wrong name is reported at its line and column.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModulesSection {
+    pub planner: Option<Spanned<String>>,
+    pub follower: Option<Spanned<String>>,
+    pub localizer: Option<Spanned<String>>,
+    pub mapper: Option<Spanned<String>>,
+    pub detector: Option<Spanned<String>>,
+}
+
+impl ModulesSection {
+    /// Each slot's choice, or a diagnostic at the first wrong one.
+    pub fn resolve(&self, path: &Path) -> Result<ModuleSet, Diagnostic> {
+        use crate::modules::{
+            DetectorKind, FollowerKind, LocalizerKind, MapperKind, PlannerKind, Slot,
+        };
+        let pick = |slot: Slot,
+                    name: &Option<Spanned<String>>|
+         -> Result<Option<&'static str>, Diagnostic> {
+            let Some(n) = name else { return Ok(None) };
+            crate::modules::choose(slot, n.value.trim())
+                .map(Some)
+                .map_err(|e| {
+                    let d = Diagnostic::file_error(path, e.message).with_help(e.help);
+                    let loc = &n.referenced;
+                    if loc.line() > 0 {
+                        d.at_line_col(loc.line() as usize, loc.column() as usize)
+                    } else {
+                        d
+                    }
+                })
+        };
+        let mut set = ModuleSet::default();
+        if let Some(n) = pick(Slot::Planner, &self.planner)? {
+            set.planner = PlannerKind::from_name(n).unwrap_or_default();
+        }
+        if let Some(n) = pick(Slot::Follower, &self.follower)? {
+            set.follower = FollowerKind::from_name(n).unwrap_or_default();
+        }
+        if let Some(n) = pick(Slot::Localizer, &self.localizer)? {
+            set.localizer = LocalizerKind::from_name(n).unwrap_or_default();
+        }
+        if let Some(n) = pick(Slot::Mapper, &self.mapper)? {
+            set.mapper = MapperKind::from_name(n).unwrap_or_default();
+        }
+        if let Some(n) = pick(Slot::Detector, &self.detector)? {
+            set.detector = DetectorKind::from_name(n).unwrap_or_default();
+        }
+        Ok(set)
+    }
 }
 
 pub use crate::control::PidGains;
@@ -131,6 +190,7 @@ impl Default for RobotProfile {
             control: ControlProfile::default(),
             ble: BleProfile::default(),
             estimate_turn_rate_deg_s: 45.0,
+            modules: ModulesSection::default(),
         }
     }
 }
@@ -196,6 +256,14 @@ impl RobotProfile {
         self.max_wheel_speed_kmh / 3.6
     }
 
+    /// The modules this robot runs. A loaded profile's names were checked
+    /// by [`RobotProfile::load`]; the defaults are the seed's methods.
+    pub fn module_set(&self) -> ModuleSet {
+        self.modules
+            .resolve(Path::new(&self.name))
+            .unwrap_or_default()
+    }
+
     /// Load a profile file; fields it leaves out keep the seed's values.
     pub fn load(path: &Path) -> Result<RobotProfile, Diagnostic> {
         let profile: RobotProfile = crate::yaml::load(path, "robot profile")?;
@@ -224,6 +292,7 @@ impl RobotProfile {
                 ));
             }
         }
+        self.modules.resolve(path)?;
         if self.encoder_ticks_per_wheel_rev == 0 {
             return Err(Diagnostic::file_error(
                 path,

@@ -134,7 +134,7 @@ impl FollowerParams {
         Ok(dlqr(&a, &b, &self.q(), &self.r())?.k)
     }
 
-    fn check(&self) -> Result<(), FollowerError> {
+    pub fn check(&self) -> Result<(), FollowerError> {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !positive(self.waypoint_threshold_m) {
             return Err(FollowerError::BadParameter("waypoint_threshold_m"));

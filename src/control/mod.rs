@@ -6,6 +6,7 @@ pub mod follower;
 pub mod kinematics;
 pub mod lqr;
 pub mod pid;
+pub mod pure_pursuit;
 
 pub use follower::{
     FollowerCommand, FollowerError, FollowerParams, PathFollower, cross_track_error_m,

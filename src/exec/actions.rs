@@ -5,15 +5,10 @@
 use super::context::{BACK_OFF_S, ExecContext};
 use super::record::Reading;
 use crate::bt::{Action, Status};
-use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
-use crate::mission::check::CLEARANCE_MARGIN_M;
 use crate::mission::plan::{BleTarget, Goal};
-use crate::plan::{Footprint, densify, grid_astar, shortcut, smooth};
+use crate::modules::follower::Follower;
 use crate::robot::BlePoll;
-
-/// Path points handed to the follower, at most this far apart.
-pub(super) const PATH_STEP_M: f64 = 0.1;
 /// A goto that makes no progress for this long has failed. Not in the seed.
 const STUCK_AFTER_S: f64 = 20.0;
 /// Bumper contacts a goto survives (each one backs off and re-plans). Not in the seed.
@@ -39,7 +34,7 @@ enum GotoState {
         until_s: f64,
     },
     Following {
-        follower: Box<PathFollower>,
+        follower: Box<dyn Follower>,
         target: (f64, f64),
         best_remaining_m: f64,
         progress_at_s: f64,
@@ -75,8 +70,8 @@ impl Goto {
             Goal::Place(p) => Ok(((p.pose.x_m, p.pose.y_m), p.pose.heading_rad)),
             Goal::Pose(p) => Ok(((p.x_m, p.y_m), p.heading_rad)),
             Goal::Start => Ok((
-                (ctx.start_pose.x_m, ctx.start_pose.y_m),
-                Some(ctx.start_pose.theta_rad),
+                (ctx.nav.start_pose.x_m, ctx.nav.start_pose.y_m),
+                Some(ctx.nav.start_pose.theta_rad),
             )),
             Goal::Sensor { id, standoff_m } => {
                 let id = match id {
@@ -86,12 +81,14 @@ impl Goto {
                         .ok_or("no current sensor: `goto sensor` outside `for each sensor`")?,
                 };
                 let s = ctx
+                    .nav
                     .bundle
                     .places
                     .sensor(&id)
                     .ok_or_else(|| format!("sensor `{id}` has no known position"))?;
                 let (sx, sy) = (s.x_m, s.y_m);
                 let stand = ctx
+                    .nav
                     .bundle
                     .approach_point(sx, sy, *standoff_m, (here.x_m, here.y_m))
                     .ok_or_else(|| {
@@ -103,104 +100,20 @@ impl Goto {
         }
     }
 
-    /// Plan with the route planner (skeleton roadmap, max clearance) while
-    /// the lidar has seen nothing the map lacks; otherwise, and where the
-    /// roadmap fails, grid A* over the map with the obstacles seen so far:
-    /// with a clearance margin where there is room for it, else with the bare
-    /// footprint. The turn points are smoothed by a cubic spline.
-    fn plan(&self, ctx: &mut Ctx, target: (f64, f64)) -> Result<Vec<(f64, f64)>, String> {
-        let grid = &ctx.bundle.map.grid;
-        let here = ctx.pose();
-        let from = grid.world_to_cell(here.x_m, here.y_m).ok_or_else(|| {
-            format!(
-                "the robot ({:.2}, {:.2}) is off the map",
-                here.x_m, here.y_m
-            )
-        })?;
-        let to = grid.world_to_cell(target.0, target.1).ok_or_else(|| {
-            format!(
-                "{} ({:.2}, {:.2}) is off the map",
-                self.label, target.0, target.1
-            )
-        })?;
-        let planner = ctx.bundle.planner();
-        let finish = |turns: Vec<(usize, usize)>, t: &crate::plan::Traversability| {
-            let mut points: Vec<(f64, f64)> = turns
-                .iter()
-                .map(|&(cx, cy)| grid.cell_to_world(cx, cy))
-                .collect();
-            if let Some(first) = points.first_mut() {
-                *first = (here.x_m, here.y_m);
-            }
-            if let Some(last) = points.last_mut() {
-                *last = target;
-            }
-            densify(
-                &smooth(&points, PATH_STEP_M, t, |x, y| grid.world_to_cell(x, y)),
-                PATH_STEP_M,
-            )
-        };
-        if ctx.obstacles.count() == 0
-            && let Some(start) = nearest_free(&planner.traversable, from)
-            && let Ok(p) = planner.plan(start, to)
-        {
-            return Ok(finish(p.turns, &planner.traversable));
-        }
-        let radius = ctx.profile.footprint_radius_m;
-        let mut last_err = String::new();
-        for (base, r) in [
-            (&planner.traversable, radius + CLEARANCE_MARGIN_M),
-            (&ctx.bundle.traversable, radius),
-        ] {
-            let mut t = base.clone();
-            ctx.obstacles.apply(&mut t, Footprint { radius_m: r });
-            // The robot may stand a little inside the inflated zone (a tight
-            // dock, a margin): search from the nearest free cell.
-            let Some(start) = nearest_free(&t, from) else {
-                last_err = "the robot is boxed in: no free cell near it".into();
-                continue;
-            };
-            if !t.is_free(to.0, to.1) {
-                let why = if base.is_free(to.0, to.1) {
-                    " (an obstacle the map does not show is in the way)"
-                } else {
-                    ""
-                };
-                last_err = format!(
-                    "{} ({:.2}, {:.2}) is blocked{why}",
-                    self.label, target.0, target.1
-                );
-                continue;
-            }
-            let Some(path) = grid_astar(&t, start, to) else {
-                let why = if ctx.obstacles.count() > 0 {
-                    ": blocked by obstacles the map does not show"
-                } else {
-                    ""
-                };
-                last_err = format!("no path to {}{why}", self.label);
-                continue;
-            };
-            let turns = shortcut(&t, &path.cells);
-            return Ok(finish(turns, &t));
-        }
-        Err(last_err)
-    }
-
     fn start_following(&mut self, ctx: &mut Ctx) -> Status {
         let (target, heading) = match self.target(ctx) {
             Ok(t) => t,
             Err(e) => return self.fail(ctx, e),
         };
-        let path = match self.plan(ctx, target) {
+        let radius = ctx.settings.profile.footprint_radius_m;
+        let path = match ctx.nav.route(target, &self.label, radius) {
             Ok(p) => p,
             Err(e) => return self.fail(ctx, e),
         };
-        let params = ctx.follower_params();
         let remaining = path_length(&path);
-        let now = ctx.robot.now_s();
-        let follower = match PathFollower::new(path, params) {
-            Ok(f) => Box::new(f),
+        let now = ctx.now_s();
+        let follower = match ctx.follower(path) {
+            Ok(f) => f,
             Err(e) => {
                 return self.fail(
                     ctx,
@@ -220,8 +133,8 @@ impl Goto {
 
     fn follow(&mut self, ctx: &mut Ctx) -> Status {
         let pose = ctx.pose();
-        let now = ctx.robot.now_s();
-        if ctx.robot.bumper_pressed() && !matches!(self.state, GotoState::BackingOff { .. }) {
+        let now = ctx.link.robot.now_s();
+        if ctx.link.robot.bumper_pressed() && !matches!(self.state, GotoState::BackingOff { .. }) {
             // Something the lidar cannot see (lower than its scan plane):
             // remember it, back off, and plan around it.
             self.bumps += 1;
@@ -256,7 +169,7 @@ impl Goto {
                 best_remaining_m,
                 progress_at_s,
             } => {
-                let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
+                let cmd = follower.update(pose, ctx.settings.control_dt_s);
                 ctx.record_cross_track(follower.path(), cmd.cross_track_error_m);
                 let remaining =
                     ((target.0 - pose.x_m).powi(2) + (target.1 - pose.y_m).powi(2)).sqrt();
@@ -289,9 +202,9 @@ impl Goto {
                 } else {
                     // Turn on the spot, slowing into the heading; the seed's
                     // wheel PIDs struggle below 0.5 km/h, so no wheel goes slower.
-                    let min = ctx.profile.min_reliable_speed_kmh / 3.6;
-                    let w = (err.abs() * ctx.profile.wheel_base_m / 2.0)
-                        .clamp(min, ctx.speed_limit_mps.max(min))
+                    let min = ctx.settings.profile.min_reliable_speed_kmh / 3.6;
+                    let w = (err.abs() * ctx.settings.profile.wheel_base_m / 2.0)
+                        .clamp(min, ctx.settings.speed_limit_mps.max(min))
                         * err.signum();
                     ctx.drive(-w, w);
                     Next::Continue
@@ -361,26 +274,6 @@ impl<'a> Action<Ctx<'a>> for Goto {
     }
 }
 
-pub(super) fn nearest_free(
-    t: &crate::plan::Traversability,
-    c: (usize, usize),
-) -> Option<(usize, usize)> {
-    if t.is_free(c.0, c.1) {
-        return Some(c);
-    }
-    for r in 1..=10isize {
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let (x, y) = (c.0 as isize + dx, c.1 as isize + dy);
-                if x >= 0 && y >= 0 && t.is_free(x as usize, y as usize) {
-                    return Some((x as usize, y as usize));
-                }
-            }
-        }
-    }
-    None
-}
-
 pub(super) fn path_length(p: &[(f64, f64)]) -> f64 {
     p.windows(2)
         .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
@@ -410,7 +303,8 @@ impl ReadBle {
     fn address(&self, ctx: &mut Ctx) -> Result<(Option<String>, String), String> {
         match &self.target {
             BleTarget::Address { address } => Ok((
-                ctx.bundle
+                ctx.nav
+                    .bundle
                     .places
                     .sensor_by_address(address)
                     .map(|s| s.id.clone()),
@@ -422,6 +316,7 @@ impl ReadBle {
                     .current_sensor()
                     .ok_or("no current sensor: `read ble` outside `for each sensor`")?;
                 let s = ctx
+                    .nav
                     .bundle
                     .places
                     .sensor(&id)
@@ -438,8 +333,8 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
         match self.address(ctx) {
             Ok((sensor, address)) => {
                 self.sensor = sensor;
-                self.deadline_s = ctx.robot.now_s() + self.timeout_s;
-                ctx.robot.ble_start_read(&address);
+                self.deadline_s = ctx.link.robot.now_s() + self.timeout_s;
+                ctx.link.robot.ble_start_read(&address);
                 Status::Running
             }
             Err(e) => {
@@ -450,10 +345,10 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        match ctx.robot.ble_poll() {
+        match ctx.link.robot.ble_poll() {
             BlePoll::Done(reading) => {
-                let sim_time_s = ctx.robot.now_s();
-                ctx.readings.push(Reading {
+                let sim_time_s = ctx.link.robot.now_s();
+                ctx.record.readings.push(Reading {
                     sensor: self.sensor.clone(),
                     sim_time_s,
                     reading,
@@ -467,7 +362,7 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
                 ));
                 Status::Failure
             }
-            BlePoll::Pending if ctx.robot.now_s() >= self.deadline_s => {
+            BlePoll::Pending if ctx.link.robot.now_s() >= self.deadline_s => {
                 self.reason = Some(format!("no BLE reply within {} s", self.timeout_s));
                 Status::Failure
             }
@@ -508,12 +403,12 @@ impl Wait {
 impl<'a> Action<Ctx<'a>> for Wait {
     fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
         ctx.stop();
-        self.until_s = ctx.robot.now_s() + self.duration_s;
+        self.until_s = ctx.link.robot.now_s() + self.duration_s;
         self.on_running(ctx)
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        if ctx.robot.now_s() + 1e-9 >= self.until_s {
+        if ctx.link.robot.now_s() + 1e-9 >= self.until_s {
             Status::Success
         } else {
             Status::Running
@@ -534,9 +429,10 @@ pub struct Log {
 
 impl<'a> Action<Ctx<'a>> for Log {
     fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        let t = ctx.robot.now_s();
-        ctx.logs.push(format!("[{t:.1} s] {}", self.message));
-        ctx.run
+        let t = ctx.link.robot.now_s();
+        ctx.record.log(t, &self.message);
+        ctx.record
+            .run
             .trace(&serde_json::json!({ "t": t, "event": "log", "message": self.message }));
         Status::Success
     }

@@ -1,16 +1,35 @@
-//! `ExecContext`: what the behaviour tree is ticked with during a run. It
-//! holds the `Robot` (the only way to the world), the map bundle, the pose
-//! estimate, and the run's records, and turns every node status change into
-//! a trace line and a step status.
+//! `ExecContext`: what the behaviour tree is ticked with during a run, in
+//! five parts with one job each, so an action borrows what it needs and a
+//! new field has an obvious home:
+//!
+//! - [`Link`]: the robot (the only way to the world) and what was last
+//!   commanded of it;
+//! - [`Settings`]: the robot profile and the mission's speed and rate;
+//! - [`Navigation`]: the map bundle, the pose estimate, the obstacle
+//!   layer, and the [`Modules`] that plan, follow, localize, map and detect;
+//! - [`RunRecord`]: what the run leaves behind (steps, readings, log lines,
+//!   the trace, what the checkpoint needs);
+//! - [`TreeBook`]: the tree's bookkeeping (blackboard, node → step).
+//!
+//! The methods on `ExecContext` itself are the few that join parts: a
+//! bumper contact stops the robot, marks the obstacle layer and traces it.
 
+use super::explore::MappedRoom;
 use super::record::{Reading, RunDir, StepRecord, StepStatus};
 use crate::bt::{Blackboard, Context, NodeId, Status, StatusChange};
 use crate::localize::{ReversalInterlock, WheelOdometry};
 use crate::mission::check::Bundle;
+use crate::modules::ModuleSet;
+use crate::modules::detector::Detector;
+use crate::modules::follower::{Follower, new_follower};
+use crate::modules::localizer::Localizer;
+use crate::modules::mapper::{Mapper, MapperStart, new_mapper};
+use crate::modules::planner::{Planner, RouteRequest};
 use crate::plan::ObstacleLayer;
 use crate::profile::RobotProfile;
-use crate::robot::{Pose2, Robot};
+use crate::robot::{LaserScan, Pose2, Robot};
 use std::collections::HashMap;
+use std::rc::Rc;
 
 /// The blackboard key of the sensor a `for each sensor` is at.
 pub const CURRENT_SENSOR: &str = "sensor";
@@ -20,116 +39,22 @@ pub const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
 pub const BACK_OFF_S: f64 = 1.5;
 
 pub struct ExecContext<'a> {
-    pub robot: &'a mut dyn Robot,
-    /// The map bundle the mission runs on; `map room` replaces it with the
-    /// map it built.
-    pub bundle: std::rc::Rc<Bundle>,
-    pub profile: &'a RobotProfile,
-    pub speed_limit_mps: f64,
-    pub control_dt_s: f64,
-    pub blackboard: Blackboard,
-    pub odometry: WheelOdometry,
-    /// Wheel speeds last commanded: their signs give the direction-blind
-    /// encoders a direction.
-    pub commanded_mps: (f64, f64),
-    pub interlock: ReversalInterlock,
-    pub obstacles: ObstacleLayer,
-    /// Where the mission began (`goto start`).
-    pub start_pose: Pose2,
-    pub max_cross_track_error_m: f64,
-    /// The latest cross-track error of a goto, for the trace.
-    pub cross_track_error_m: f64,
-    pub readings: Vec<Reading>,
-    pub logs: Vec<String>,
-    pub run: &'a mut RunDir,
-    /// Node name → step index in `steps`, for the outermost node of each step.
-    pub step_of_node: HashMap<String, usize>,
-    pub steps: Vec<StepRecord>,
-    /// The step shown on the progress line.
-    pub current_step: Option<usize>,
-    /// Top-level steps that finished (done or skipped), for the checkpoint.
-    pub finished_top_level: Vec<usize>,
-    /// Sensors each top-level `for each sensor` has finished.
-    pub visited_sensors: HashMap<usize, Vec<String>>,
-    pub checkpoint_due: bool,
-    /// See [`super::lower::Lowered::for_each_blocks`].
-    pub for_each_blocks: HashMap<String, (usize, String)>,
-    /// The lidar saw something the map does not hold since the last check.
-    pub obstacles_changed: bool,
-    /// While set (`map room`, `localize`), the run loop leaves each scan in
-    /// `latest_scan` for the action instead of matching it to the bundle's map.
-    pub mapping: bool,
-    pub latest_scan: Option<crate::robot::LaserScan>,
-    /// `map room` replaced the bundle: the run loop rebuilds what it derives from it.
-    pub bundle_changed: bool,
-    /// The simulator's true layout, for scoring a built map; `None` on hardware.
-    pub truth_layout: Option<std::rc::Rc<crate::map::OccupancyGrid>>,
-    /// What each `map room` built.
-    pub mapped: Vec<super::explore::MappedRoom>,
-    /// The pose of the estimate's frame in the simulator's world frame:
-    /// identity on a bundle's map; where `map room` began on a map it built.
-    pub frame_in_truth: Pose2,
+    pub link: Link<'a>,
+    pub settings: Settings<'a>,
+    pub nav: Navigation,
+    pub record: RunRecord<'a>,
+    pub tree: TreeBook,
 }
 
-impl ExecContext<'_> {
-    pub fn pose(&self) -> Pose2 {
-        self.odometry.pose()
-    }
+/// The robot, and the wheel speeds last commanded of it.
+pub struct Link<'a> {
+    pub robot: &'a mut dyn Robot,
+    /// Their signs give the direction-blind encoders a direction.
+    pub commanded_mps: (f64, f64),
+    pub interlock: ReversalInterlock,
+}
 
-    /// The path follower's settings for this robot and mission speed.
-    pub fn follower_params(&self) -> crate::control::follower::FollowerParams {
-        crate::control::follower::FollowerParams {
-            max_wheel_speed_mps: self.speed_limit_mps.min(self.profile.max_speed_mps()),
-            wheel_base_m: self.profile.wheel_base_m,
-            waypoint_threshold_m: self.profile.control.waypoint_threshold_m,
-            nominal_period_s: self.control_dt_s,
-            ..Default::default()
-        }
-    }
-
-    /// Note the cross-track error of this control period: where there is
-    /// ground truth (the simulator), the true robot's distance from the
-    /// planned path, else the follower's own figure.
-    pub fn record_cross_track(&mut self, path: &[(f64, f64)], follower_xte_m: f64) {
-        let xte = match self.true_pose() {
-            Some(t) => crate::control::follower::cross_track_error_m(path, t.x_m, t.y_m),
-            None => follower_xte_m,
-        };
-        if xte.is_finite() {
-            self.cross_track_error_m = xte;
-            self.max_cross_track_error_m = self.max_cross_track_error_m.max(xte);
-        }
-    }
-
-    /// A bumper contact: something the lidar cannot see (lower than its
-    /// scan plane) is just ahead. Stop, put it in the obstacle layer, trace it.
-    pub fn mark_bump(&mut self) {
-        let (pose, now) = (self.pose(), self.robot.now_s());
-        let ahead = self.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
-        let (bx, by) = (
-            pose.x_m + ahead * pose.theta_rad.cos(),
-            pose.y_m + ahead * pose.theta_rad.sin(),
-        );
-        self.obstacles
-            .mark_disc(&self.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
-        self.run
-            .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
-        self.stop();
-    }
-
-    /// Reverse at the slowest speed the wheel PIDs hold.
-    pub fn back_off(&mut self) {
-        let v = self.profile.min_reliable_speed_kmh / 3.6;
-        self.drive(-v, -v);
-    }
-
-    /// Ground truth in the estimate's frame (the simulator only).
-    pub fn true_pose(&self) -> Option<Pose2> {
-        self.robot
-            .true_pose()
-            .map(|t| crate::slam::se2::relative(self.frame_in_truth, t))
-    }
-
+impl Link<'_> {
     /// Command wheel speeds through the reversal interlock
     /// ([`ReversalInterlock`]: the seed's encoders cannot sense direction).
     pub fn drive(&mut self, left_mps: f64, right_mps: f64) {
@@ -143,17 +68,104 @@ impl ExecContext<'_> {
         self.commanded_mps = (0.0, 0.0);
     }
 
-    /// Read the encoders into the pose estimate.
-    pub fn update_odometry(&mut self) {
-        let (l, r) = self.commanded_mps;
-        let ticks = self.robot.encoders();
-        self.interlock.observe(ticks);
-        self.odometry.update(ticks, l, r);
+    pub fn now_s(&self) -> f64 {
+        self.robot.now_s()
+    }
+}
+
+/// The robot profile and the mission's settings for it.
+pub struct Settings<'a> {
+    pub profile: &'a RobotProfile,
+    pub speed_limit_mps: f64,
+    pub control_dt_s: f64,
+}
+
+impl Settings<'_> {
+    /// The path follower's settings for this robot and mission speed.
+    pub fn follower_params(&self) -> crate::control::follower::FollowerParams {
+        crate::control::follower::FollowerParams {
+            max_wheel_speed_mps: self.speed_limit_mps.min(self.profile.max_speed_mps()),
+            wheel_base_m: self.profile.wheel_base_m,
+            waypoint_threshold_m: self.profile.control.waypoint_threshold_m,
+            nominal_period_s: self.control_dt_s,
+            ..Default::default()
+        }
+    }
+}
+
+/// The modules this run uses, started (the planner, localizer and detector
+/// live for the run; a follower is made per path and a mapper per `map room`).
+pub struct Modules {
+    pub set: ModuleSet,
+    pub planner: Box<dyn Planner>,
+    pub localizer: Box<dyn Localizer>,
+    pub detector: Box<dyn Detector>,
+}
+
+impl Modules {
+    pub fn follower(
+        &self,
+        path: Vec<(f64, f64)>,
+        params: crate::control::follower::FollowerParams,
+    ) -> Result<Box<dyn Follower>, String> {
+        new_follower(self.set.follower, path, params)
+    }
+
+    pub fn mapper(&self, start: MapperStart) -> Box<dyn Mapper> {
+        new_mapper(self.set.mapper, start)
+    }
+}
+
+/// Where the robot is, what is around it, and the modules that work it out.
+pub struct Navigation {
+    /// The map bundle the mission runs on; `map room` replaces it with the
+    /// map it built.
+    pub bundle: Rc<Bundle>,
+    /// `map room` replaced the bundle: the run loop rebuilds what it derives from it.
+    pub bundle_changed: bool,
+    pub odometry: WheelOdometry,
+    pub obstacles: ObstacleLayer,
+    /// The lidar saw something the map does not hold since the last check.
+    pub obstacles_changed: bool,
+    pub modules: Modules,
+    /// While set (`map room`, `localize`), the run loop leaves each scan in
+    /// `latest_scan` for the action instead of tracking with it.
+    pub mapping: bool,
+    pub latest_scan: Option<LaserScan>,
+    /// Where the mission began (`goto start`).
+    pub start_pose: Pose2,
+    /// The pose of the estimate's frame in the simulator's world frame:
+    /// identity on a bundle's map; where `map room` began on a map it built.
+    pub frame_in_truth: Pose2,
+    /// The simulator's true layout, for scoring a built map; `None` on hardware.
+    pub truth_layout: Option<Rc<crate::map::OccupancyGrid>>,
+}
+
+impl Navigation {
+    pub fn pose(&self) -> Pose2 {
+        self.odometry.pose()
+    }
+
+    /// A route from the estimate to `to` with the chosen planner.
+    pub fn route(
+        &self,
+        to: (f64, f64),
+        label: &str,
+        footprint_radius_m: f64,
+    ) -> Result<Vec<(f64, f64)>, String> {
+        self.modules.planner.route(&RouteRequest {
+            bundle: &self.bundle,
+            obstacles: &self.obstacles,
+            footprint_radius_m,
+            from: self.pose(),
+            to,
+            label,
+        })
     }
 
     /// Whether a path (map points) passes through a detected obstacle,
     /// checked only when the lidar has added any since the last call.
-    pub fn path_blocked(&mut self, points: &[(f64, f64)]) -> bool {
+    pub fn path_blocked(&mut self, points: &[(f64, f64)], footprint_radius_m: f64) -> bool {
         if !std::mem::take(&mut self.obstacles_changed) {
             return false;
         }
@@ -161,7 +173,7 @@ impl ExecContext<'_> {
         self.obstacles.apply(
             &mut t,
             crate::plan::Footprint {
-                radius_m: self.profile.footprint_radius_m,
+                radius_m: footprint_radius_m,
             },
         );
         let grid = &self.bundle.map.grid;
@@ -171,9 +183,30 @@ impl ExecContext<'_> {
             })
         })
     }
+}
 
-    pub fn current_sensor(&mut self) -> Option<String> {
-        self.blackboard.get(CURRENT_SENSOR).map(str::to_string)
+/// What the run leaves behind, and what its checkpoint needs.
+pub struct RunRecord<'a> {
+    pub run: &'a mut RunDir,
+    pub steps: Vec<StepRecord>,
+    pub readings: Vec<Reading>,
+    pub logs: Vec<String>,
+    pub max_cross_track_error_m: f64,
+    /// The latest cross-track error of a goto, for the trace.
+    pub cross_track_error_m: f64,
+    /// What each `map room` built.
+    pub mapped: Vec<MappedRoom>,
+    /// Top-level steps that finished (done or skipped), for the checkpoint.
+    pub finished_top_level: Vec<usize>,
+    /// Sensors each top-level `for each sensor` has finished.
+    pub visited_sensors: HashMap<usize, Vec<String>>,
+    pub checkpoint_due: bool,
+}
+
+impl RunRecord<'_> {
+    /// A line in the run's log, stamped with the robot time.
+    pub fn log(&mut self, t_s: f64, message: impl std::fmt::Display) {
+        self.logs.push(format!("[{t_s:.1} s] {message}"));
     }
 
     fn top_level_index(&self, step: usize) -> Option<usize> {
@@ -184,40 +217,142 @@ impl ExecContext<'_> {
     }
 }
 
+/// The behaviour tree's bookkeeping.
+pub struct TreeBook {
+    pub blackboard: Blackboard,
+    /// Node name → step index in `RunRecord::steps`, for the outermost node of each step.
+    pub step_of_node: HashMap<String, usize>,
+    /// See [`super::lower::Lowered::for_each_blocks`].
+    pub for_each_blocks: HashMap<String, (usize, String)>,
+    /// The step shown on the progress line.
+    pub current_step: Option<usize>,
+}
+
+impl ExecContext<'_> {
+    pub fn pose(&self) -> Pose2 {
+        self.nav.pose()
+    }
+
+    pub fn now_s(&self) -> f64 {
+        self.link.now_s()
+    }
+
+    pub fn drive(&mut self, left_mps: f64, right_mps: f64) {
+        self.link.drive(left_mps, right_mps);
+    }
+
+    pub fn stop(&mut self) {
+        self.link.stop();
+    }
+
+    /// Note the cross-track error of this control period: where there is
+    /// ground truth (the simulator), the true robot's distance from the
+    /// planned path, else the follower's own figure.
+    pub fn record_cross_track(&mut self, path: &[(f64, f64)], follower_xte_m: f64) {
+        let xte = match self.true_pose() {
+            Some(t) => crate::control::follower::cross_track_error_m(path, t.x_m, t.y_m),
+            None => follower_xte_m,
+        };
+        if xte.is_finite() {
+            self.record.cross_track_error_m = xte;
+            self.record.max_cross_track_error_m = self.record.max_cross_track_error_m.max(xte);
+        }
+    }
+
+    /// A bumper contact: something the lidar cannot see (lower than its
+    /// scan plane) is just ahead. Stop, put it in the obstacle layer, trace it.
+    pub fn mark_bump(&mut self) {
+        let (pose, now) = (self.pose(), self.now_s());
+        let ahead = self.settings.profile.footprint_radius_m + BUMP_OBSTACLE_RADIUS_M / 2.0;
+        let (bx, by) = (
+            pose.x_m + ahead * pose.theta_rad.cos(),
+            pose.y_m + ahead * pose.theta_rad.sin(),
+        );
+        let nav = &mut self.nav;
+        nav.obstacles
+            .mark_disc(&nav.bundle.map.grid, bx, by, BUMP_OBSTACLE_RADIUS_M);
+        self.record
+            .run
+            .trace(&serde_json::json!({ "t": now, "event": "bump", "x_m": bx, "y_m": by }));
+        self.stop();
+    }
+
+    /// Reverse at the slowest speed the wheel PIDs hold.
+    pub fn back_off(&mut self) {
+        let v = self.settings.profile.min_reliable_speed_kmh / 3.6;
+        self.drive(-v, -v);
+    }
+
+    /// Ground truth in the estimate's frame (the simulator only).
+    pub fn true_pose(&self) -> Option<Pose2> {
+        self.link
+            .robot
+            .true_pose()
+            .map(|t| crate::slam::se2::relative(self.nav.frame_in_truth, t))
+    }
+
+    /// Read the encoders into the pose estimate.
+    pub fn update_odometry(&mut self) {
+        let (l, r) = self.link.commanded_mps;
+        let ticks = self.link.robot.encoders();
+        self.link.interlock.observe(ticks);
+        self.nav.odometry.update(ticks, l, r);
+    }
+
+    /// A follower of the chosen kind for `path`, with this robot's settings.
+    pub fn follower(&self, path: Vec<(f64, f64)>) -> Result<Box<dyn Follower>, String> {
+        self.nav
+            .modules
+            .follower(path, self.settings.follower_params())
+    }
+
+    /// Whether the rest of a path runs into an obstacle seen since the last check.
+    pub fn path_blocked(&mut self, points: &[(f64, f64)]) -> bool {
+        self.nav
+            .path_blocked(points, self.settings.profile.footprint_radius_m)
+    }
+
+    pub fn current_sensor(&mut self) -> Option<String> {
+        self.tree.blackboard.get(CURRENT_SENSOR).map(str::to_string)
+    }
+}
+
 impl Context for ExecContext<'_> {
     fn now_s(&self) -> f64 {
-        self.robot.now_s()
+        self.link.robot.now_s()
     }
 
     fn blackboard(&mut self) -> &mut Blackboard {
-        &mut self.blackboard
+        &mut self.tree.blackboard
     }
 
     fn on_status_change(&mut self, change: &StatusChange<'_>) {
-        let t = self.robot.now_s();
-        self.run.trace(&serde_json::json!({
+        let t = self.link.robot.now_s();
+        let (tree, record) = (&mut self.tree, &mut self.record);
+        record.run.trace(&serde_json::json!({
             "t": t, "event": "status", "node": change.node.0, "name": change.name,
             "from": change.from.map(status_name), "to": status_name(change.to), "reason": change.reason,
         }));
         if change.to != Status::Running
-            && let Some((top, _)) = self.for_each_blocks.get(change.name)
-            && let Some(sensor) = self.blackboard.get(CURRENT_SENSOR)
+            && let Some((top, _)) = tree.for_each_blocks.get(change.name)
+            && let Some(sensor) = tree.blackboard.get(CURRENT_SENSOR)
         {
-            self.visited_sensors
+            record
+                .visited_sensors
                 .entry(*top)
                 .or_default()
                 .push(sensor.to_string());
-            self.checkpoint_due = true;
+            record.checkpoint_due = true;
         }
-        let Some(&i) = self.step_of_node.get(change.name) else {
+        let Some(&i) = tree.step_of_node.get(change.name) else {
             return;
         };
-        let rec = &mut self.steps[i];
+        let rec = &mut record.steps[i];
         match change.to {
             Status::Running => {
                 rec.status = StepStatus::Running;
                 rec.runs += 1;
-                self.current_step = Some(i);
+                tree.current_step = Some(i);
             }
             Status::Success => {
                 rec.status = if change.skipped() {
@@ -237,23 +372,24 @@ impl Context for ExecContext<'_> {
         }
         let failed = rec.status == StepStatus::Failed;
         if change.to != Status::Running {
-            if let Some(top) = self.top_level_index(i)
+            if let Some(top) = record.top_level_index(i)
                 && !failed
             {
-                self.finished_top_level.push(top);
+                record.finished_top_level.push(top);
             }
-            self.checkpoint_due = true;
+            record.checkpoint_due = true;
         }
     }
 
     fn on_halted(&mut self, node: NodeId, name: &str) {
-        let t = self.robot.now_s();
-        self.run
+        let t = self.link.robot.now_s();
+        self.record
+            .run
             .trace(&serde_json::json!({ "t": t, "event": "halted", "node": node.0, "name": name }));
-        if let Some(&i) = self.step_of_node.get(name)
-            && self.steps[i].status == StepStatus::Running
+        if let Some(&i) = self.tree.step_of_node.get(name)
+            && self.record.steps[i].status == StepStatus::Running
         {
-            self.steps[i].status = StepStatus::NotStarted;
+            self.record.steps[i].status = StepStatus::NotStarted;
         }
     }
 }

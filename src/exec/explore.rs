@@ -6,20 +6,18 @@
 //! The new map's frame is where the robot stood when `map room` began.
 //! In the simulator the map is scored against the true layout.
 
-use super::actions::{PATH_STEP_M, nearest_free};
 use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
-use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
 use crate::map::{Map, OccupancyGrid};
 use crate::mission::check::Bundle;
+use crate::modules::follower::Follower;
+use crate::modules::mapper::{Mapper, MapperStart};
+use crate::modules::planner::PATH_STEP_M;
 use crate::places::Places;
 use crate::plan::frontier::{ExploreParams, explorable, reachable_frontiers};
-use crate::plan::{densify, grid_astar, shortcut};
+use crate::plan::{densify, grid_astar, nearest_free, shortcut};
 use crate::robot::Pose2;
-use crate::slam::mapper::{Mapper, MapperOptions};
-use crate::slam::occupancy::LogOddsGrid;
-use crate::slam::preprocess::PreprocessOptions;
 use crate::slam::se2::{compose, relative};
 use std::path::PathBuf;
 
@@ -31,14 +29,6 @@ const STUCK_AFTER_S: f64 = 15.0;
 const MAX_EXPLORE_S: f64 = 1800.0;
 /// Turn on the spot at each goal, to see behind (the lidar covers 240°).
 const LOOK_ROUND_RAD: f64 = std::f64::consts::TAU;
-/// Keyframe and submap settings while exploring (see `on_start`). Not in the seed.
-const EXPLORE_KEYFRAME_ANGLE_RAD: f64 = 0.5;
-const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
-const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
-const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
-const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
-const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
-
 type Ctx<'a> = ExecContext<'a>;
 
 /// What `map room` leaves in the run report.
@@ -60,18 +50,15 @@ pub struct MapRoom {
     pub max_width_m: f64,
     pub max_height_m: f64,
     pub save_to: Option<PathBuf>,
-    mapper: Option<Box<Mapper>>,
+    mapper: Option<Box<dyn Mapper>>,
     /// Wheel odometry alone, in the new map's frame: the mapper's prior.
     raw_odom: Pose2,
     /// The estimate as last set from the mapper.
     last_set: Pose2,
     /// The robot's true pose when exploration began (simulator only).
     truth_origin: Option<Pose2>,
+    /// The mapper's map, as of the last goal choice or replan.
     map: Option<OccupancyGrid>,
-    /// The map while exploring: each scan cast at its pose as it comes;
-    /// recast from all scans after a loop closure moves the poses.
-    live: Option<LogOddsGrid>,
-    recast: bool,
     excluded: Vec<(f64, f64)>,
     goals_reached: usize,
     /// Where and when the bumper last pressed, and how many bumps in a row
@@ -86,7 +73,7 @@ pub struct MapRoom {
 enum State {
     Choose,
     Following {
-        follower: Box<PathFollower>,
+        follower: Box<dyn Follower>,
         goal_m: (f64, f64),
         best_remaining_m: f64,
         progress_at_s: f64,
@@ -120,8 +107,6 @@ impl MapRoom {
             last_set: Pose2::default(),
             truth_origin: None,
             map: None,
-            live: None,
-            recast: false,
             excluded: Vec::new(),
             goals_reached: 0,
             last_bump: None,
@@ -134,7 +119,7 @@ impl MapRoom {
 
     fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
         ctx.stop();
-        ctx.mapping = false;
+        ctx.nav.mapping = false;
         self.mapper = None;
         self.reason = Some(reason);
         Status::Failure
@@ -142,7 +127,7 @@ impl MapRoom {
 
     /// Feed the latest scan to SLAM and put its pose estimate into the context.
     fn map_scan(&mut self, ctx: &mut Ctx) {
-        let Some(scan) = ctx.latest_scan.take() else {
+        let Some(scan) = ctx.nav.latest_scan.take() else {
             return;
         };
         let Some(mapper) = self.mapper.as_mut() else {
@@ -150,27 +135,15 @@ impl MapRoom {
         };
         let moved = relative(self.last_set, ctx.pose());
         self.raw_odom = compose(self.raw_odom, moved);
-        let report = mapper.add_scan(Some(self.raw_odom), &scan);
-        let pose = mapper.pose();
-        ctx.odometry.reset_to(pose);
+        let pose = mapper.add_scan(self.raw_odom, &scan);
+        ctx.nav.odometry.reset_to(pose);
         self.last_set = ctx.pose();
-        if report.closures_accepted > 0 {
-            self.recast = true;
-        } else if let Some(live) = self.live.as_mut() {
-            mapper.cast_last(live);
-        }
     }
 
     fn rebuild(&mut self) {
-        let Some(mapper) = &self.mapper else { return };
-        if self.recast || self.live.is_none() {
-            let (w, h) = (self.max_width_m, self.max_height_m);
-            let mut live = LogOddsGrid::covering([-w, -h], [w, h], &mapper.options().occupancy);
-            mapper.cast_all(&mut live);
-            self.live = Some(live);
-            self.recast = false;
+        if let Some(mapper) = self.mapper.as_mut() {
+            self.map = Some(mapper.live_map());
         }
-        self.map = self.live.as_ref().map(LogOddsGrid::to_grid);
     }
 
     /// Frontiers count while the known free space plus the frontier fits the
@@ -199,7 +172,7 @@ impl MapRoom {
         let Some(grid) = self.map.as_ref() else {
             return false;
         };
-        let t = explorable(grid, ctx.profile.footprint_radius_m);
+        let t = explorable(grid, ctx.settings.profile.footprint_radius_m);
         let clear = rest.iter().all(|&(x, y)| {
             grid.world_to_cell(x, y)
                 .is_some_and(|(cx, cy)| t.is_free(cx, cy) || !grid.is_occupied(cx, cy))
@@ -207,7 +180,8 @@ impl MapRoom {
         let Some((gx, gy)) = grid.world_to_cell(goal_m.0, goal_m.1) else {
             return false;
         };
-        let reach = (ctx.profile.footprint_radius_m / grid.resolution_m).ceil() as isize + 2;
+        let reach =
+            (ctx.settings.profile.footprint_radius_m / grid.resolution_m).ceil() as isize + 2;
         let faces_unknown = (-reach..=reach).any(|dy| {
             (-reach..=reach).any(|dx| {
                 let (x, y) = (gx as isize + dx, gy as isize + dy);
@@ -225,7 +199,7 @@ impl MapRoom {
             return Status::Running; // no scan yet
         };
         let pose = ctx.pose();
-        let radius = ctx.profile.footprint_radius_m;
+        let radius = ctx.settings.profile.footprint_radius_m;
         let t = explorable(grid, radius);
         let Some(from) = grid
             .world_to_cell(pose.x_m, pose.y_m)
@@ -269,13 +243,12 @@ impl MapRoom {
             self.excluded.push(goal_m);
             return Status::Running;
         }
-        let params = ctx.follower_params();
-        let now = ctx.robot.now_s();
-        match PathFollower::new(points, params) {
+        let now = ctx.now_s();
+        match ctx.follower(points) {
             Ok(follower) => {
                 let d = ((goal_m.0 - pose.x_m).powi(2) + (goal_m.1 - pose.y_m).powi(2)).sqrt();
                 self.state = State::Following {
-                    follower: Box::new(follower),
+                    follower,
                     goal_m,
                     best_remaining_m: d,
                     progress_at_s: now,
@@ -289,7 +262,7 @@ impl MapRoom {
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         self.map_scan(ctx);
-        let now = ctx.robot.now_s();
+        let now = ctx.link.robot.now_s();
         if now - self.started_s > MAX_EXPLORE_S {
             // Keep what was mapped: save it, then fail.
             self.finish(ctx);
@@ -300,13 +273,13 @@ impl MapRoom {
             return Status::Failure;
         }
         let pose = ctx.pose();
-        if ctx.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
+        if ctx.link.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
             // Something below the lidar: this goal is not for us.
             if let State::Following { goal_m, .. } = &self.state {
                 self.excluded.push(*goal_m);
             }
             ctx.stop();
-            ctx.run.trace(
+            ctx.record.run.trace(
                 &serde_json::json!({ "t": now, "event": "bump", "x_m": pose.x_m, "y_m": pose.y_m }),
             );
             let wedged = self.last_bump.is_some_and(|(x, y, t)| {
@@ -335,7 +308,7 @@ impl MapRoom {
                 } else if let Some(turn) = *arc {
                     // Pivot forward on one wheel: the body sweeps away
                     // from whatever is behind it.
-                    let v = ctx.profile.min_reliable_speed_kmh / 3.6;
+                    let v = ctx.settings.profile.min_reliable_speed_kmh / 3.6;
                     let (l, r) = if turn > 0.0 { (0.0, v) } else { (v, 0.0) };
                     ctx.drive(l, r);
                 } else {
@@ -354,7 +327,7 @@ impl MapRoom {
                     self.state = State::Choose;
                 } else {
                     // The seed's wheel PIDs need 0.5 km/h or more.
-                    let w = (ctx.profile.min_reliable_speed_kmh / 3.6).max(0.15);
+                    let w = (ctx.settings.profile.min_reliable_speed_kmh / 3.6).max(0.15);
                     ctx.drive(-w, w);
                 }
                 Status::Running
@@ -366,7 +339,7 @@ impl MapRoom {
                 progress_at_s,
                 replan_at_s,
             } => {
-                let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
+                let cmd = follower.update(pose, ctx.settings.control_dt_s);
                 let remaining =
                     ((goal_m.0 - pose.x_m).powi(2) + (goal_m.1 - pose.y_m).powi(2)).sqrt();
                 if remaining < *best_remaining_m - 0.05 {
@@ -419,11 +392,11 @@ impl MapRoom {
         let Some(mut mapper) = self.mapper.take() else {
             return self.fail(ctx, "map room: SLAM was not running".into());
         };
-        mapper.finish();
-        let grid = mapper.build_map();
-        ctx.odometry.reset_to(mapper.pose());
-        ctx.mapping = false;
-        let agreement = match (&ctx.truth_layout, self.truth_origin) {
+        let built = mapper.finish();
+        let grid = built.grid;
+        ctx.nav.odometry.reset_to(built.pose);
+        ctx.nav.mapping = false;
+        let agreement = match (&ctx.nav.truth_layout, self.truth_origin) {
             (Some(truth), Some(origin)) => {
                 let region = (
                     origin.x_m - self.max_width_m,
@@ -452,14 +425,14 @@ impl MapRoom {
                 return self.fail(ctx, format!("map room: cannot save the map: {e}"));
             }
         }
-        let t = ctx.robot.now_s();
+        let t = ctx.link.robot.now_s();
         let room = MappedRoom {
             saved_to: self.save_to.as_ref().map(|p| p.display().to_string()),
             width_m: grid.width_m(),
             height_m: grid.height_m(),
-            scans: mapper.stats.scans,
-            keyframes: mapper.keyframes(),
-            loop_closures: mapper.stats.closures.len(),
+            scans: built.scans,
+            keyframes: built.keyframes,
+            loop_closures: built.loop_closures,
             goals_reached: self.goals_reached,
             exploration_s: t - self.started_s,
             agreement,
@@ -472,7 +445,7 @@ impl MapRoom {
                 100.0 * a.walls_found
             )
         });
-        ctx.logs.push(format!(
+        ctx.record.logs.push(format!(
             "[{t:.1} s] map room: {:.1} m x {:.1} m mapped from {} scans in {:.0} s, {} loop closures{}{scored}",
             room.width_m,
             room.height_m,
@@ -483,20 +456,21 @@ impl MapRoom {
                 .as_ref()
                 .map_or(String::new(), |p| format!(", saved to {p}")),
         ));
-        ctx.run
+        ctx.record
+            .run
             .trace(&serde_json::json!({ "t": t, "event": "map_room_done", "room": room }));
-        ctx.mapped.push(room);
+        ctx.record.mapped.push(room);
         let path = self
             .save_to
             .clone()
-            .unwrap_or_else(|| ctx.bundle.path.clone());
-        ctx.bundle = std::rc::Rc::new(Bundle::new(
+            .unwrap_or_else(|| ctx.nav.bundle.path.clone());
+        ctx.nav.bundle = std::rc::Rc::new(Bundle::new(
             path,
             map,
             Places::default(),
-            ctx.profile.footprint_radius_m,
+            ctx.settings.profile.footprint_radius_m,
         ));
-        ctx.bundle_changed = true;
+        ctx.nav.bundle_changed = true;
         Status::Success
     }
 }
@@ -506,52 +480,27 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         self.reason = None;
         // The new map's frame is here; `goto start` keeps meaning the start.
         let here = ctx.pose();
-        ctx.start_pose = relative(here, ctx.start_pose);
-        ctx.frame_in_truth = compose(ctx.frame_in_truth, here);
-        ctx.odometry.reset_to(Pose2::default());
+        ctx.nav.start_pose = relative(here, ctx.nav.start_pose);
+        ctx.nav.frame_in_truth = compose(ctx.nav.frame_in_truth, here);
+        ctx.nav.odometry.reset_to(Pose2::default());
         self.raw_odom = Pose2::default();
         self.last_set = Pose2::default();
-        self.truth_origin = ctx.robot.true_pose();
-        // In-place spins are where scan-to-submap matching drifts in heading:
-        // keyframes by angle would fill the submap with the spin's own
-        // (drifting) views, pushing out the ones that anchor it.
-        let opts = MapperOptions {
-            keyframe_angle_rad: EXPLORE_KEYFRAME_ANGLE_RAD,
-            submap_keyframes: EXPLORE_SUBMAP_KEYFRAMES,
-            submap_nearby_m: EXPLORE_SUBMAP_NEARBY_M,
-            // At 10 scans a second and ≤ 3 km/h the robot moves ≤ 9 cm a
-            // scan: a bigger correction is a wrong match (often right after
-            // a bumper contact, when the wheels slip).
-            max_correction_m: EXPLORE_MAX_CORRECTION_M,
-            max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
-            // In open space the view may be one pillar or one wall: a match
-            // that does not pin the pose slides, and the heading drifts with
-            // it. Keep the odometry instead. Over 5 seeds in the plant and
-            // the seed room, 0.02 took the mean max pose error from 1.8 m
-            // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
-            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
-            // A beam with no return says the room is open that far: in a
-            // 10 m room the 3.5 m lidar sees no wall from the middle, and
-            // without this the middle stays unknown until driven through.
-            preprocess: PreprocessOptions {
-                clear_no_return_m: ctx.profile.lidar.reliable_range_m,
-                ..PreprocessOptions::default()
-            },
-            ..MapperOptions::default()
-        };
-        self.mapper = Some(Box::new(Mapper::new(opts)));
+        self.truth_origin = ctx.link.robot.true_pose();
+        self.mapper = Some(ctx.nav.modules.mapper(MapperStart {
+            max_width_m: self.max_width_m,
+            max_height_m: self.max_height_m,
+            clear_no_return_m: ctx.settings.profile.lidar.reliable_range_m,
+        }));
         self.map = None;
-        self.live = None;
-        self.recast = false;
         self.excluded.clear();
         self.goals_reached = 0;
-        self.started_s = ctx.robot.now_s();
+        self.started_s = ctx.link.robot.now_s();
         self.state = State::LookRound {
             turned_rad: 0.0,
             last_heading_rad: 0.0,
         };
-        ctx.mapping = true;
-        ctx.latest_scan = None;
+        ctx.nav.mapping = true;
+        ctx.nav.latest_scan = None;
         Status::Running
     }
 
@@ -561,7 +510,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
 
     fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
         ctx.stop();
-        ctx.mapping = false;
+        ctx.nav.mapping = false;
         self.mapper = None;
         self.state = State::Choose;
     }

@@ -1,23 +1,21 @@
-//! `localize`: global localization with the particle filter (template
-//! matching of a scan panorama proposes poses, the filter converges; DESIGN.md
-//! §3.5). The robot spins, and creeps when it sees too little. Once done,
-//! the estimate replaces the pose the mission assumed, and the run loop's
-//! scan-to-map matching keeps it.
+//! `localize`: global localization with the chosen localizer (by default
+//! the particle filter: template matching of a scan panorama proposes
+//! poses, the filter converges; DESIGN.md §3.5). The localizer says how to
+//! drive (spin, creep, stand still) until it has a fix. Once done, the fix
+//! replaces the pose the mission assumed, and the run loop's tracking
+//! keeps it.
 
 use super::context::ExecContext;
 use crate::bt::{Action, Status};
-use crate::localize::{GlobalLocalization, LocalizeParams, LocalizeStep};
 use crate::mission::plan::NamedPose;
-
-/// The filter's seed: fixed, so a run repeats exactly. Not in the seed robot.
-const FILTER_SEED: u64 = 0x5EED_10CA;
+use crate::modules::localizer::{GlobalStep, Hint};
 
 type Ctx<'a> = ExecContext<'a>;
 
 pub struct Localize {
     pub near: Option<NamedPose>,
     pub tolerance_m: f64,
-    localizer: Option<Box<GlobalLocalization>>,
+    started: bool,
     /// Distance driven before localizing: with none, the localized pose is
     /// also where the mission started (`goto start`).
     driven_before_m: f64,
@@ -30,7 +28,7 @@ impl Localize {
         Localize {
             near,
             tolerance_m,
-            localizer: None,
+            started: false,
             driven_before_m: 0.0,
             started_s: 0.0,
             reason: None,
@@ -39,8 +37,8 @@ impl Localize {
 
     fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
         ctx.stop();
-        ctx.mapping = false;
-        self.localizer = None;
+        ctx.nav.mapping = false;
+        self.started = false;
         self.reason = Some(reason);
         Status::Failure
     }
@@ -49,37 +47,46 @@ impl Localize {
 impl<'a> Action<Ctx<'a>> for Localize {
     fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
         self.reason = None;
-        self.localizer = Some(Box::new(GlobalLocalization::new(
-            &ctx.bundle.map.grid,
-            ctx.profile,
-            LocalizeParams::default(),
-            FILTER_SEED,
-        )));
-        self.driven_before_m = ctx.odometry.distance_m();
-        self.started_s = ctx.robot.now_s();
+        let hint = self.near.as_ref().map(|n| Hint {
+            x_m: n.pose.x_m,
+            y_m: n.pose.y_m,
+            heading_rad: n.pose.heading_rad,
+        });
+        if let Err(e) = ctx.nav.modules.localizer.start_global(hint) {
+            return self.fail(ctx, format!("localize: {e}"));
+        }
+        self.started = true;
+        self.driven_before_m = ctx.nav.odometry.distance_m();
+        self.started_s = ctx.link.robot.now_s();
         // The filter takes the scans; the map matcher would pull the
         // not-yet-known pose toward wherever it was assumed to be.
-        ctx.mapping = true;
-        ctx.latest_scan = None;
+        ctx.nav.mapping = true;
+        ctx.nav.latest_scan = None;
         Status::Running
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        let Some(localizer) = self.localizer.as_mut() else {
+        if !self.started {
             return self.fail(ctx, "the localizer was not started".into());
-        };
-        let scan = ctx.latest_scan.take();
-        let now = ctx.robot.now_s();
-        match localizer.step(ctx.pose(), scan.as_ref(), now) {
-            LocalizeStep::Drive { v_mps, omega_radps } => {
-                let half = omega_radps * ctx.profile.wheel_base_m / 2.0;
+        }
+        let scan = ctx.nav.latest_scan.take();
+        let now = ctx.link.robot.now_s();
+        let pose = ctx.pose();
+        match ctx
+            .nav
+            .modules
+            .localizer
+            .global_step(pose, scan.as_ref(), now)
+        {
+            GlobalStep::Drive { v_mps, omega_radps } => {
+                let half = omega_radps * ctx.settings.profile.wheel_base_m / 2.0;
                 ctx.drive(v_mps - half, v_mps + half);
                 Status::Running
             }
-            LocalizeStep::Failed(f) => self.fail(ctx, format!("localize: {f}")),
-            LocalizeStep::Done(est) => {
+            GlobalStep::Failed(f) => self.fail(ctx, format!("localize: {f}")),
+            GlobalStep::Done(est) => {
                 ctx.stop();
-                ctx.mapping = false;
+                ctx.nav.mapping = false;
                 let sigma = est.sigma_xy_m();
                 if sigma > self.tolerance_m {
                     return self.fail(
@@ -91,18 +98,18 @@ impl<'a> Action<Ctx<'a>> for Localize {
                     );
                 }
                 let p = est.pose;
-                let moved_m = ctx.odometry.distance_m() - self.driven_before_m;
-                ctx.odometry.reset_to(p);
+                let moved_m = ctx.nav.odometry.distance_m() - self.driven_before_m;
+                ctx.nav.odometry.reset_to(p);
                 if self.driven_before_m < 0.1 {
-                    ctx.start_pose = p;
+                    ctx.nav.start_pose = p;
                 }
                 let near = self.near.as_ref().map_or(String::new(), |n| {
                     let d = (n.pose.x_m - p.x_m).hypot(n.pose.y_m - p.y_m);
                     format!(", {d:.2} m from `{}`", n.name)
                 });
                 let t = now;
-                ctx.logs.push(format!(
-                    "[{t:.1} s] localized at ({:.2}, {:.2}, {:.1}°), σ {:.3} m / {:.2}°, {:.1} s and {moved_m:.1} m of spinning and creeping{near}",
+                ctx.record.log(t, format!(
+                    "localized at ({:.2}, {:.2}, {:.1}°), σ {:.3} m / {:.2}°, {:.1} s and {moved_m:.1} m of spinning and creeping{near}",
                     p.x_m,
                     p.y_m,
                     p.theta_rad.to_degrees(),
@@ -110,11 +117,11 @@ impl<'a> Action<Ctx<'a>> for Localize {
                     est.sigma_theta_rad().to_degrees(),
                     now - self.started_s,
                 ));
-                ctx.run.trace(&serde_json::json!({
+                ctx.record.run.trace(&serde_json::json!({
                     "t": t, "event": "localized", "pose": p, "covariance": est.covariance,
                     "true": ctx.true_pose(),
                 }));
-                self.localizer = None;
+                self.started = false;
                 Status::Success
             }
         }
@@ -122,8 +129,8 @@ impl<'a> Action<Ctx<'a>> for Localize {
 
     fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
         ctx.stop();
-        ctx.mapping = false;
-        self.localizer = None;
+        ctx.nav.mapping = false;
+        self.started = false;
     }
 
     fn name(&self) -> String {

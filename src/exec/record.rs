@@ -75,6 +75,9 @@ pub struct Report {
     pub mapped: Vec<super::explore::MappedRoom>,
     pub collisions: u32,
     pub resumed_from: Option<String>,
+    /// The module that filled each slot.
+    #[serde(default)]
+    pub modules: crate::modules::ModuleSet,
 }
 
 /// Enough to continue a run from its first unfinished top-level step.
@@ -98,7 +101,9 @@ pub struct Checkpoint {
 
 pub struct RunDir {
     pub path: PathBuf,
-    trace: BufWriter<File>,
+    /// Opened at the first event: a run that stops before the robot moves
+    /// (a module that cannot start) leaves only its report.
+    trace: Option<BufWriter<File>>,
 }
 
 impl RunDir {
@@ -128,30 +133,42 @@ impl RunDir {
 
     /// An existing run folder (for `--resume`): the trace is appended to.
     pub fn open(path: PathBuf) -> std::io::Result<RunDir> {
-        let trace = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(path.join("trace.jsonl"))?;
-        Ok(RunDir {
-            path,
-            trace: BufWriter::new(trace),
-        })
+        if !path.is_dir() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("{} is not a folder", path.display()),
+            ));
+        }
+        Ok(RunDir { path, trace: None })
     }
 
     pub fn trace(&mut self, event: &serde_json::Value) {
-        // A trace line lost to a full disk must not stop the robot; the
-        // report says whether the run finished.
-        let _ = serde_json::to_writer(&mut self.trace, event);
-        let _ = self.trace.write_all(b"\n");
+        if self.trace.is_none() {
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(self.path.join("trace.jsonl"));
+            // A trace lost to a full disk must not stop the robot; the
+            // report says whether the run finished.
+            self.trace = file.ok().map(BufWriter::new);
+        }
+        if let Some(w) = self.trace.as_mut() {
+            let _ = serde_json::to_writer(&mut *w, event);
+            let _ = w.write_all(b"\n");
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.trace.as_mut().map_or(Ok(()), Write::flush)
     }
 
     pub fn write_report(&mut self, report: &Report) -> std::io::Result<()> {
-        self.trace.flush()?;
+        self.flush()?;
         write_json(&self.path.join("report.json"), report)
     }
 
     pub fn write_checkpoint(&mut self, checkpoint: &Checkpoint) -> std::io::Result<()> {
-        self.trace.flush()?;
+        self.flush()?;
         write_json(&self.path.join("checkpoint.json"), checkpoint)
     }
 

@@ -2,11 +2,11 @@
 //! the lidar into the estimate and the obstacle layer, tick the tree; until
 //! the tree finishes, the mission's time runs out, or Ctrl-C.
 
-use super::context::ExecContext;
+use super::context::{ExecContext, Link, Modules, Navigation, RunRecord, Settings, TreeBook};
 use super::lower::{Lowered, lower};
 use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
-use crate::localize::{LikelihoodField, ScanMatcher, WheelOdometry};
+use crate::localize::WheelOdometry;
 use crate::mission::check::Bundle;
 use crate::mission::check::Checked;
 use crate::plan::ObstacleLayer;
@@ -104,62 +104,98 @@ pub fn run(
         }
     }
     let mission_start = cp.and_then(|c| c.true_pose).unwrap_or(start_pose);
+    let set = profile.module_set();
+    let modules = match start_modules(set, &bundle, profile, &checked.plan.source) {
+        Ok(m) => m,
+        Err(reason) => {
+            // Before the robot moves: the report says why, nothing else is written.
+            let report = Report {
+                mission: checked.plan.name.clone(),
+                mission_file,
+                outcome: Outcome::Failed,
+                reason: Some(reason),
+                steps,
+                sim_time_s: cp.map_or(0.0, |c| c.sim_time_s),
+                wall_time_s: wall_start.elapsed().as_secs_f64(),
+                distance_m: cp.map_or(0.0, |c| c.distance_m),
+                max_cross_track_error_m: cp.map_or(0.0, |c| c.max_cross_track_error_m),
+                max_position_error_m: None,
+                readings: cp.map_or_else(Vec::new, |c| c.readings.clone()),
+                log: Vec::new(),
+                mapped: Vec::new(),
+                collisions: cp.map_or(0, |c| c.collisions),
+                resumed_from: resume.map(|r| r.from.clone()),
+                modules: set,
+            };
+            run_dir.write_report(&report)?;
+            return Ok(report);
+        }
+    };
     let mut ctx = ExecContext {
-        bundle: Rc::clone(&bundle),
-        profile,
-        speed_limit_mps: checked.plan.speed_limit_mps,
-        control_dt_s: 1.0 / CONTROL_RATE_HZ,
-        blackboard,
-        odometry: WheelOdometry::new(
-            start_pose,
-            profile.wheel_diameter_m,
-            profile.encoder_ticks_per_wheel_rev,
-            profile.wheel_base_m,
-        ),
-        commanded_mps: (0.0, 0.0),
-        interlock: Default::default(),
-        obstacles: ObstacleLayer::new(&bundle.map.grid),
-        start_pose: if cp.is_some() {
-            mission_start
-        } else {
-            start_pose
+        settings: Settings {
+            profile,
+            speed_limit_mps: checked.plan.speed_limit_mps,
+            control_dt_s: 1.0 / CONTROL_RATE_HZ,
         },
-        max_cross_track_error_m: cp.map_or(0.0, |c| c.max_cross_track_error_m),
-        cross_track_error_m: 0.0,
-        readings: cp.map_or_else(Vec::new, |c| c.readings.clone()),
-        logs: Vec::new(),
-        run: run_dir,
-        step_of_node,
-        steps,
-        current_step: None,
-        finished_top_level: cp.map_or_else(Vec::new, |c| c.finished_steps.clone()),
-        visited_sensors: cp.map_or_else(Default::default, |c| {
-            c.visited_sensors.iter().cloned().collect()
-        }),
-        checkpoint_due: false,
-        for_each_blocks,
-        obstacles_changed: false,
-        mapping: false,
-        latest_scan: None,
-        bundle_changed: false,
-        truth_layout: options.truth_layout.clone().map(Rc::new),
-        mapped: Vec::new(),
-        // A blank map's frame is where the robot starts.
-        frame_in_truth: match checked.bundle {
-            None => robot.true_pose().unwrap_or_default(),
-            Some(_) => Pose2::default(),
+        nav: Navigation {
+            bundle: Rc::clone(&bundle),
+            bundle_changed: false,
+            odometry: WheelOdometry::new(
+                start_pose,
+                profile.wheel_diameter_m,
+                profile.encoder_ticks_per_wheel_rev,
+                profile.wheel_base_m,
+            ),
+            obstacles: ObstacleLayer::new(&bundle.map.grid),
+            obstacles_changed: false,
+            modules,
+            mapping: false,
+            latest_scan: None,
+            start_pose: if cp.is_some() {
+                mission_start
+            } else {
+                start_pose
+            },
+            // A blank map's frame is where the robot starts.
+            frame_in_truth: match checked.bundle {
+                None => robot.true_pose().unwrap_or_default(),
+                Some(_) => Pose2::default(),
+            },
+            truth_layout: options.truth_layout.clone().map(Rc::new),
         },
-        robot,
+        record: RunRecord {
+            run: run_dir,
+            steps,
+            readings: cp.map_or_else(Vec::new, |c| c.readings.clone()),
+            logs: Vec::new(),
+            max_cross_track_error_m: cp.map_or(0.0, |c| c.max_cross_track_error_m),
+            cross_track_error_m: 0.0,
+            mapped: Vec::new(),
+            finished_top_level: cp.map_or_else(Vec::new, |c| c.finished_steps.clone()),
+            visited_sensors: cp.map_or_else(Default::default, |c| {
+                c.visited_sensors.iter().cloned().collect()
+            }),
+            checkpoint_due: false,
+        },
+        tree: TreeBook {
+            blackboard,
+            step_of_node,
+            for_each_blocks,
+            current_step: None,
+        },
+        link: Link {
+            robot,
+            commanded_mps: (0.0, 0.0),
+            interlock: Default::default(),
+        },
     };
     let mut tree = Tree::new(root);
-    let mut field = LikelihoodField::new(&ctx.bundle.map.grid, 0.5);
-    let matcher = ScanMatcher::default();
     let distance_before = cp.map_or(0.0, |c| c.distance_m);
     let collisions_before = cp.map_or(0, |c| c.collisions);
-    let t0 = ctx.robot.now_s();
+    let t0 = ctx.link.robot.now_s();
     let sim_before = cp.map_or(0.0, |c| c.sim_time_s);
     let save_checkpoint = |ctx: &mut ExecContext| {
-        let sim_time_s = sim_before + ctx.robot.now_s() - t0;
+        let sim_time_s = sim_before + ctx.link.robot.now_s() - t0;
         let c = checkpoint(
             ctx,
             &mission_file,
@@ -168,7 +204,7 @@ pub fn run(
             collisions_before,
             sim_time_s,
         );
-        ctx.run.write_checkpoint(&c)
+        ctx.record.run.write_checkpoint(&c)
     };
     let mut next_pose_trace = t0;
     let mut max_position_error_m: Option<f64> = None;
@@ -193,29 +229,30 @@ pub fn run(
                 _ => (Outcome::Failed, tree.reason().map(str::to_string)),
             };
         }
-        if ctx.checkpoint_due {
-            ctx.checkpoint_due = false;
+        if ctx.record.checkpoint_due {
+            ctx.record.checkpoint_due = false;
             save_checkpoint(&mut ctx)?;
         }
-        let now = ctx.robot.advance(ctx.control_dt_s);
+        let now = ctx.link.robot.advance(ctx.settings.control_dt_s);
         ctx.update_odometry();
         // Frames are rendered when taken; nothing uses them until the
         // vision issue lands, but a robot with a camera on delivers them.
-        let _frame = ctx.robot.take_frame();
-        if std::mem::take(&mut ctx.bundle_changed) {
-            field = LikelihoodField::new(&ctx.bundle.map.grid, 0.5);
-            ctx.obstacles = ObstacleLayer::new(&ctx.bundle.map.grid);
+        let _frame = ctx.link.robot.take_frame();
+        if std::mem::take(&mut ctx.nav.bundle_changed) {
+            let nav = &mut ctx.nav;
+            nav.modules.localizer.set_map(&nav.bundle.map.grid);
+            nav.obstacles = ObstacleLayer::new(&nav.bundle.map.grid);
         }
-        let scan = ctx.robot.take_scan();
-        if ctx.mapping {
+        let scan = ctx.link.robot.take_scan();
+        if ctx.nav.mapping {
             if scan.is_some() {
-                ctx.latest_scan = scan;
+                ctx.nav.latest_scan = scan;
             }
         } else if let Some(scan) = scan {
-            // Keep dead reckoning on the map: fit the scan to it.
-            let points = scan_points(&scan, profile);
-            if let Some(m) = matcher.fit(&field, ctx.pose(), &points) {
-                ctx.odometry.reset_to(m.pose);
+            // Keep dead reckoning on the map: the localizer tracks.
+            let pose = ctx.pose();
+            if let Some(p) = ctx.nav.modules.localizer.track(pose, &scan) {
+                ctx.nav.odometry.reset_to(p);
             }
             let p = ctx.pose();
             let mount = profile.lidar.mount_forward_m;
@@ -224,8 +261,8 @@ pub fn run(
                 p.y_m + mount * p.theta_rad.sin(),
                 p.theta_rad,
             );
-            let bundle = Rc::clone(&ctx.bundle);
-            let new = ctx.obstacles.add_scan(
+            let bundle = Rc::clone(&ctx.nav.bundle);
+            let new = ctx.nav.obstacles.add_scan(
                 &bundle.map.grid,
                 sensor,
                 scan.angle_min_rad,
@@ -233,22 +270,23 @@ pub fn run(
                 &scan.ranges_m,
                 profile.lidar.reliable_range_m,
             );
-            ctx.obstacles_changed |= new > 0;
+            ctx.nav.obstacles_changed |= new > 0;
         }
         if now >= next_pose_trace {
             next_pose_trace = now + 1.0 / TRACE_POSE_RATE_HZ;
             let est = ctx.pose();
-            let truth = ctx.robot.true_pose();
+            let truth = ctx.link.robot.true_pose();
             if let Some(t) = ctx.true_pose() {
                 let e = ((t.x_m - est.x_m).powi(2) + (t.y_m - est.y_m).powi(2)).sqrt();
                 max_position_error_m = Some(max_position_error_m.map_or(e, |m: f64| m.max(e)));
             }
-            let wheels = [ctx.commanded_mps.0, ctx.commanded_mps.1];
-            ctx.run.trace(&serde_json::json!({ "t": now, "event": "pose", "estimated": est, "true": truth, "wheels_mps": wheels, "cross_track_error_m": ctx.cross_track_error_m }));
+            let wheels = [ctx.link.commanded_mps.0, ctx.link.commanded_mps.1];
+            ctx.record.run.trace(&serde_json::json!({ "t": now, "event": "pose", "estimated": est, "true": truth, "wheels_mps": wheels, "cross_track_error_m": ctx.record.cross_track_error_m }));
             if let Some(bar) = &options.progress {
                 let step = ctx
+                    .tree
                     .current_step
-                    .map(|i| format!("[{}] {}", ctx.steps[i].id, ctx.steps[i].text))
+                    .map(|i| format!("[{}] {}", ctx.record.steps[i].id, ctx.record.steps[i].text))
                     .unwrap_or_default();
                 bar.set_message(format!("sim {:>7.1} s  {step}", sim_before + now - t0));
                 bar.tick();
@@ -275,9 +313,9 @@ pub fn run(
     if let Some(bar) = &options.progress {
         bar.finish_and_clear();
     }
-    let sim_time_s = sim_before + ctx.robot.now_s() - t0;
+    let sim_time_s = sim_before + ctx.link.robot.now_s() - t0;
     save_checkpoint(&mut ctx)?;
-    for s in &mut ctx.steps {
+    for s in &mut ctx.record.steps {
         if s.status == StepStatus::Running {
             s.status = StepStatus::NotStarted;
         }
@@ -287,19 +325,20 @@ pub fn run(
         mission_file: checked.plan.source.display().to_string(),
         outcome,
         reason,
-        steps: ctx.steps.clone(),
+        steps: ctx.record.steps.clone(),
         sim_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
-        distance_m: distance_before + ctx.odometry.distance_m(),
-        max_cross_track_error_m: ctx.max_cross_track_error_m,
+        distance_m: distance_before + ctx.nav.odometry.distance_m(),
+        max_cross_track_error_m: ctx.record.max_cross_track_error_m,
         max_position_error_m,
-        readings: ctx.readings.clone(),
-        log: ctx.logs.clone(),
-        mapped: ctx.mapped.clone(),
-        collisions: collisions_before + ctx.robot.collisions(),
+        readings: ctx.record.readings.clone(),
+        log: ctx.record.logs.clone(),
+        mapped: ctx.record.mapped.clone(),
+        collisions: collisions_before + ctx.link.robot.collisions(),
         resumed_from: resume.map(|r| r.from.clone()),
+        modules: set,
     };
-    ctx.run.write_report(&report)?;
+    ctx.record.run.write_report(&report)?;
     Ok(report)
 }
 
@@ -311,10 +350,11 @@ fn checkpoint(
     collisions_before: u32,
     sim_time_s: f64,
 ) -> Checkpoint {
-    let mut finished = ctx.finished_top_level.clone();
+    let mut finished = ctx.record.finished_top_level.clone();
     finished.sort_unstable();
     finished.dedup();
     let mut visited: Vec<(usize, Vec<String>)> = ctx
+        .record
         .visited_sensors
         .iter()
         .map(|(k, v)| (*k, v.clone()))
@@ -327,33 +367,12 @@ fn checkpoint(
         visited_sensors: visited,
         sim_time_s,
         estimated_pose: ctx.pose(),
-        true_pose: ctx.robot.true_pose(),
-        distance_m: distance_before + ctx.odometry.distance_m(),
-        max_cross_track_error_m: ctx.max_cross_track_error_m,
-        readings: ctx.readings.clone(),
-        collisions: collisions_before + ctx.robot.collisions(),
+        true_pose: ctx.link.robot.true_pose(),
+        distance_m: distance_before + ctx.nav.odometry.distance_m(),
+        max_cross_track_error_m: ctx.record.max_cross_track_error_m,
+        readings: ctx.record.readings.clone(),
+        collisions: collisions_before + ctx.link.robot.collisions(),
     }
-}
-
-/// The reliable returns of a scan as points in the robot frame (the lidar
-/// sits `mount_forward_m` ahead of the centre, DESIGN.md §3.3).
-fn scan_points(
-    scan: &crate::robot::LaserScan,
-    profile: &crate::profile::RobotProfile,
-) -> Vec<(f64, f64)> {
-    let (min, max) = (profile.lidar.min_range_m, profile.lidar.reliable_range_m);
-    scan.ranges_m
-        .iter()
-        .enumerate()
-        .step_by(2)
-        .filter_map(|(i, &r)| {
-            let r = f64::from(r);
-            (r.is_finite() && r >= min && r <= max).then(|| {
-                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
-                (profile.lidar.mount_forward_m + r * a.cos(), r * a.sin())
-            })
-        })
-        .collect()
 }
 
 /// Readings of a report, for the summary.
@@ -411,4 +430,27 @@ fn blank_bundle(
         crate::places::Places::default(),
         profile.footprint_radius_m,
     )
+}
+
+/// Start the modules the profile chose, before the robot moves; `Err` is
+/// why one cannot start.
+fn start_modules(
+    set: crate::modules::ModuleSet,
+    bundle: &Bundle,
+    profile: &crate::profile::RobotProfile,
+    mission_file: &std::path::Path,
+) -> Result<Modules, String> {
+    let workspace = crate::mission::workspace::Workspace::for_mission(mission_file);
+    let detector = crate::modules::detector::new_detector(set.detector, &workspace.root)
+        .map_err(|e| format!("cannot start detector `{}`: {e}", set.detector.name()))?;
+    Ok(Modules {
+        set,
+        planner: crate::modules::planner::new_planner(set.planner),
+        localizer: crate::modules::localizer::new_localizer(
+            set.localizer,
+            &bundle.map.grid,
+            profile,
+        ),
+        detector,
+    })
 }

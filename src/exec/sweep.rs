@@ -6,12 +6,13 @@
 //! Sensor detection along the way needs the camera detector (the vision
 //! issue): until it exists, a sweep only drives, and says so in the run log.
 
-use super::actions::{PATH_STEP_M, nearest_free, path_length};
+use super::actions::path_length;
 use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
-use crate::control::follower::PathFollower;
+use crate::modules::follower::Follower;
+use crate::modules::planner::PATH_STEP_M;
 use crate::plan::coverage::{CoverageParams, plan_coverage};
-use crate::plan::{Footprint, Traversability, densify, grid_astar, shortcut};
+use crate::plan::{Footprint, Traversability, densify, grid_astar, nearest_free, shortcut};
 
 /// No progress along the lanes for this long: skip ahead. Not in the seed.
 const STUCK_AFTER_S: f64 = 20.0;
@@ -45,7 +46,7 @@ enum State {
         until_s: f64,
     },
     Following {
-        follower: Box<PathFollower>,
+        follower: Box<dyn Follower>,
         /// Points of the follower's path before the route's `rejoin` point.
         approach_len: usize,
         /// The route index the leg ends before: the next blocked point.
@@ -80,11 +81,11 @@ impl Sweep {
     /// The map with the footprint and clearance margin, plus what the lidar
     /// and bumper found.
     fn traversable(ctx: &Ctx) -> Traversability {
-        let mut t = ctx.bundle.planner().traversable.clone();
-        ctx.obstacles.apply(
+        let mut t = ctx.nav.bundle.planner().traversable.clone();
+        ctx.nav.obstacles.apply(
             &mut t,
             Footprint {
-                radius_m: ctx.profile.footprint_radius_m
+                radius_m: ctx.settings.profile.footprint_radius_m
                     + crate::mission::check::CLEARANCE_MARGIN_M,
             },
         );
@@ -92,10 +93,11 @@ impl Sweep {
     }
 
     fn plan_route(&mut self, ctx: &mut Ctx) -> Result<(), String> {
-        let grid = &ctx.bundle.map.grid;
+        let grid = &ctx.nav.bundle.map.grid;
         let zone = match &self.zone {
             Some(name) => Some(
-                ctx.bundle
+                ctx.nav
+                    .bundle
                     .places
                     .zones
                     .get(name)
@@ -108,15 +110,15 @@ impl Sweep {
             start_m: Some((here.x_m, here.y_m)),
             ..CoverageParams::new(self.spacing_m)
         };
-        let coverage = plan_coverage(grid, &ctx.bundle.planner().traversable, zone, &params)
+        let coverage = plan_coverage(grid, &ctx.nav.bundle.planner().traversable, zone, &params)
             .map_err(|e| format!("no sweep path: {e}"))?;
         self.route = densify(&coverage.points_m, PATH_STEP_M);
         self.blocked = vec![false; self.route.len()];
         self.rejoin = 0;
         self.reached = 0;
         self.skipped_m = 0.0;
-        let t = ctx.robot.now_s();
-        ctx.run.trace(&serde_json::json!({
+        let t = ctx.link.robot.now_s();
+        ctx.record.run.trace(&serde_json::json!({
             "t": t, "event": "sweep_plan", "length_m": coverage.length_m,
             "area_covered_fraction": coverage.area.region_fraction(),
             "wall_seen_driving_fraction": coverage.walls.driving_of_visible(),
@@ -126,8 +128,8 @@ impl Sweep {
 
     /// Which route points lie in obstacles the map does not show.
     fn mark_blocked(&mut self, ctx: &Ctx, t: &Traversability) {
-        let grid = &ctx.bundle.map.grid;
-        let base = &ctx.bundle.planner().traversable;
+        let grid = &ctx.nav.bundle.map.grid;
+        let base = &ctx.nav.bundle.planner().traversable;
         for (b, &(x, y)) in self.blocked.iter_mut().zip(&self.route) {
             *b = grid
                 .world_to_cell(x, y)
@@ -139,17 +141,17 @@ impl Sweep {
     /// `rejoin` that grid A* reaches, then along the route up to the next
     /// blocked point.
     fn start_leg(&mut self, ctx: &mut Ctx) -> Status {
-        let grid = &ctx.bundle.map.grid;
+        let grid = &ctx.nav.bundle.map.grid;
         let here = ctx.pose();
         let t = Self::traversable(ctx);
-        let mut tight = ctx.bundle.traversable.clone();
-        ctx.obstacles.apply(
+        let mut tight = ctx.nav.bundle.traversable.clone();
+        ctx.nav.obstacles.apply(
             &mut tight,
             Footprint {
-                radius_m: ctx.profile.footprint_radius_m,
+                radius_m: ctx.settings.profile.footprint_radius_m,
             },
         );
-        ctx.obstacles_changed = false;
+        ctx.nav.obstacles_changed = false;
         self.mark_blocked(ctx, &t);
         let Some(from) = grid
             .world_to_cell(here.x_m, here.y_m)
@@ -195,11 +197,11 @@ impl Sweep {
         if i > self.rejoin {
             let skipped = path_length(&self.route[self.rejoin..=i]);
             self.skipped_m += skipped;
-            let t = ctx.robot.now_s();
-            ctx.run.trace(&serde_json::json!({
+            let t = ctx.link.robot.now_s();
+            ctx.record.run.trace(&serde_json::json!({
                 "t": t, "event": "sweep_skip", "from": self.route[self.rejoin],
                 "to": self.route[i], "length_m": skipped,
-                "obstacle_cells": ctx.obstacles.count(),
+                "obstacle_cells": ctx.nav.obstacles.count(),
             }));
         }
         self.rejoin = i;
@@ -218,14 +220,13 @@ impl Sweep {
             self.rejoin = leg_end;
             return self.start_leg(ctx);
         }
-        let params = ctx.follower_params();
-        match PathFollower::new(path, params) {
+        match ctx.follower(path) {
             Ok(f) => {
                 self.state = State::Following {
-                    follower: Box::new(f),
+                    follower: f,
                     approach_len,
                     leg_end,
-                    progress_at_s: ctx.robot.now_s(),
+                    progress_at_s: ctx.link.robot.now_s(),
                 };
                 Status::Running
             }
@@ -235,8 +236,8 @@ impl Sweep {
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         let pose = ctx.pose();
-        let now = ctx.robot.now_s();
-        if ctx.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
+        let now = ctx.link.robot.now_s();
+        if ctx.link.robot.bumper_pressed() && !matches!(self.state, State::BackingOff { .. }) {
             self.bumps += 1;
             if self.bumps > MAX_BUMPS {
                 return self.fail(
@@ -270,7 +271,7 @@ impl Sweep {
                 leg_end,
                 progress_at_s,
             } => {
-                let cmd = follower.update(pose.x_m, pose.y_m, pose.theta_rad, ctx.control_dt_s);
+                let cmd = follower.update(pose, ctx.settings.control_dt_s);
                 ctx.record_cross_track(follower.path(), cmd.cross_track_error_m);
                 let at = follower.target_index();
                 let on_route = at.saturating_sub(*approach_len) + self.rejoin;
@@ -290,8 +291,8 @@ impl Sweep {
                     return self.start_leg(ctx);
                 }
                 let stuck = now - *progress_at_s > STUCK_AFTER_S;
-                if ctx.obstacles_changed || stuck {
-                    ctx.obstacles_changed = false;
+                if ctx.nav.obstacles_changed || stuck {
+                    ctx.nav.obstacles_changed = false;
                     let t = Self::traversable(ctx);
                     self.mark_blocked(ctx, &t);
                     let from = self.reached.max(self.rejoin);
@@ -317,7 +318,7 @@ impl Sweep {
         ctx.stop();
         self.state = State::Idle;
         let total = path_length(&self.route);
-        let t = ctx.robot.now_s();
+        let t = ctx.link.robot.now_s();
         let driven = if self.skipped_m > 0.0 {
             format!(
                 "{:.1} m of the {total:.1} m coverage path ({:.1} m skipped: blocked by obstacles the map does not show)",
@@ -330,8 +331,8 @@ impl Sweep {
         let message = format!(
             "sweep: drove {driven}; sensor detection is not available yet (it needs the camera detector of the vision issue), so the sensors are the places file's"
         );
-        ctx.logs.push(format!("[{t:.1} s] {message}"));
-        ctx.run.trace(&serde_json::json!({
+        ctx.record.logs.push(format!("[{t:.1} s] {message}"));
+        ctx.record.run.trace(&serde_json::json!({
             "t": t, "event": "sweep_done", "length_m": total, "skipped_m": self.skipped_m,
         }));
         Status::Success

@@ -111,3 +111,23 @@ impl Traversability {
         seen
     }
 }
+
+/// The cell itself when free, else the nearest free cell within 10 cells
+/// (ring by ring): a robot may stand a little inside an inflated zone (a
+/// tight dock, a margin) and must still be planned from.
+pub fn nearest_free(t: &Traversability, c: (usize, usize)) -> Option<(usize, usize)> {
+    if t.is_free(c.0, c.1) {
+        return Some(c);
+    }
+    for r in 1..=10isize {
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (x, y) = (c.0 as isize + dx, c.1 as isize + dy);
+                if x >= 0 && y >= 0 && t.is_free(x as usize, y as usize) {
+                    return Some((x as usize, y as usize));
+                }
+            }
+        }
+    }
+    None
+}

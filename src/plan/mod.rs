@@ -22,7 +22,7 @@ mod spline;
 pub use brushfire::{brushfire, brushfire_workspace};
 pub use distance::distance_transform;
 pub use grid_astar::{GridPath, grid_astar};
-pub use inflate::{Footprint, Traversability};
+pub use inflate::{Footprint, Traversability, nearest_free};
 pub use obstacle_layer::ObstacleLayer;
 pub use planner::{BuildTimes, CellPath, PlanError, RoadmapPlanner, Route, Skeletonize};
 pub use roadmap::{NodeKind, RoadEdge, RoadNode, Roadmap};

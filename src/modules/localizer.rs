@@ -1,0 +1,365 @@
+//! The `localizer` slot: global initialisation (`localize`) and tracking
+//! (every scan after it, fitted to the map) from scans and odometry.
+//!
+//! - `particle-filter` (the seed's, DESIGN.md §3.5): the
+//!   [`GlobalLocalization`] state machine for `localize`; tracking by a
+//!   Gauss-Newton fit of each scan to the map's distance field, from the
+//!   odometry pose (what rover has always done after `localize`).
+//! - `scan-match`: tracking only, the same fits. `localize near PLACE`
+//!   stands still, searches poses round the place (±0.5 m; every 15° when
+//!   the place has no heading, else ±15°) for the fit with most beams on
+//!   the map, and takes it once three scans in a row confirm it. Without
+//!   `near` it refuses: it cannot find the robot anywhere on the map.
+
+use super::LocalizerKind;
+use crate::localize::{
+    GlobalLocalization, LikelihoodField, LocalizeParams, LocalizeStep, ScanMatcher,
+};
+use crate::map::OccupancyGrid;
+use crate::profile::{LidarProfile, RobotProfile};
+use crate::robot::{LaserScan, Pose2};
+
+/// The particle filter's seed: fixed, so a run repeats exactly. Not in the seed robot.
+const FILTER_SEED: u64 = 0x5EED_10CA;
+/// How far the distance field reaches from walls (the fit's basin).
+const FIELD_REACH_M: f64 = 0.5;
+
+/// Where `localize near` says the robot is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hint {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: Option<f64>,
+}
+
+/// A localized pose and its covariance over (x, y, θ), m² and rad².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    pub pose: Pose2,
+    pub covariance: [[f64; 3]; 3],
+}
+
+impl Fix {
+    pub fn sigma_xy_m(&self) -> f64 {
+        self.covariance[0][0]
+            .max(self.covariance[1][1])
+            .max(0.0)
+            .sqrt()
+    }
+
+    pub fn sigma_theta_rad(&self) -> f64 {
+        self.covariance[2][2].max(0.0).sqrt()
+    }
+}
+
+/// What the executor should do this tick of `localize`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GlobalStep {
+    /// Command this body motion (m/s forward, rad/s counter-clockwise).
+    Drive {
+        v_mps: f64,
+        omega_radps: f64,
+    },
+    Done(Fix),
+    Failed(String),
+}
+
+pub trait Localizer {
+    /// Begin `localize`; refuses (with the reason) what it cannot do.
+    fn start_global(&mut self, near: Option<Hint>) -> Result<(), String>;
+    /// One tick of `localize`: the odometry pose, the newest scan if one came.
+    fn global_step(&mut self, odom: Pose2, scan: Option<&LaserScan>, now_s: f64) -> GlobalStep;
+    /// Between `localize`s: the pose this scan puts the robot at, starting
+    /// from the odometry pose; `None` keeps the odometry.
+    fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2>;
+    /// The map changed (`map room` built one).
+    fn set_map(&mut self, grid: &OccupancyGrid);
+}
+
+pub fn new_localizer(
+    kind: LocalizerKind,
+    grid: &OccupancyGrid,
+    profile: &RobotProfile,
+) -> Box<dyn Localizer> {
+    let tracker = Tracker::new(grid, &profile.lidar);
+    match kind {
+        LocalizerKind::ParticleFilter => Box::new(ParticleFilterLocalizer {
+            grid: grid.clone(),
+            profile: profile.clone(),
+            tracker,
+            global: None,
+        }),
+        LocalizerKind::ScanMatch => Box::new(ScanMatchLocalizer {
+            tracker,
+            search: None,
+        }),
+    }
+}
+
+/// Scan-to-map fits: what keeps the pose between `localize`s.
+struct Tracker {
+    field: LikelihoodField,
+    matcher: ScanMatcher,
+    lidar: LidarProfile,
+}
+
+impl Tracker {
+    fn new(grid: &OccupancyGrid, lidar: &LidarProfile) -> Tracker {
+        Tracker {
+            field: LikelihoodField::new(grid, FIELD_REACH_M),
+            matcher: ScanMatcher::default(),
+            lidar: lidar.clone(),
+        }
+    }
+
+    fn track(&self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
+        let points = scan_points(scan, &self.lidar);
+        self.matcher.fit(&self.field, odom, &points).map(|m| m.pose)
+    }
+}
+
+/// The reliable returns of a scan as points in the robot frame, every
+/// second beam (the lidar sits `mount_forward_m` ahead of the centre,
+/// DESIGN.md §3.3).
+pub fn scan_points(scan: &LaserScan, lidar: &LidarProfile) -> Vec<(f64, f64)> {
+    let (min, max) = (lidar.min_range_m, lidar.reliable_range_m);
+    scan.ranges_m
+        .iter()
+        .enumerate()
+        .step_by(2)
+        .filter_map(|(i, &r)| {
+            let r = f64::from(r);
+            (r.is_finite() && r >= min && r <= max).then(|| {
+                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+                (lidar.mount_forward_m + r * a.cos(), r * a.sin())
+            })
+        })
+        .collect()
+}
+
+struct ParticleFilterLocalizer {
+    grid: OccupancyGrid,
+    profile: RobotProfile,
+    tracker: Tracker,
+    global: Option<Box<GlobalLocalization>>,
+}
+
+impl Localizer for ParticleFilterLocalizer {
+    fn start_global(&mut self, _near: Option<Hint>) -> Result<(), String> {
+        // `near` is not a prior: the filter searches the whole map, and
+        // the action reports how far from the place it found the robot.
+        self.global = Some(Box::new(GlobalLocalization::new(
+            &self.grid,
+            &self.profile,
+            LocalizeParams::default(),
+            FILTER_SEED,
+        )));
+        Ok(())
+    }
+
+    fn global_step(&mut self, odom: Pose2, scan: Option<&LaserScan>, now_s: f64) -> GlobalStep {
+        let Some(global) = self.global.as_mut() else {
+            return GlobalStep::Failed("the localizer was not started".into());
+        };
+        match global.step(odom, scan, now_s) {
+            LocalizeStep::Drive { v_mps, omega_radps } => GlobalStep::Drive { v_mps, omega_radps },
+            LocalizeStep::Failed(f) => {
+                self.global = None;
+                GlobalStep::Failed(f.to_string())
+            }
+            LocalizeStep::Done(est) => {
+                self.global = None;
+                GlobalStep::Done(Fix {
+                    pose: est.pose,
+                    covariance: est.covariance,
+                })
+            }
+        }
+    }
+
+    fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
+        self.tracker.track(odom, scan)
+    }
+
+    fn set_map(&mut self, grid: &OccupancyGrid) {
+        self.grid = grid.clone();
+        self.tracker = Tracker::new(grid, &self.tracker.lidar);
+        self.global = None;
+    }
+}
+
+/// Search offsets round the hint (m) and headings without one (rad).
+const SEARCH_RADIUS_M: f64 = 0.5;
+const SEARCH_STEP_M: f64 = 0.125;
+const SEARCH_HEADINGS: usize = 24;
+/// With a heading given, search ±15° in 5° steps.
+const HEADING_SPREAD_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// A fit is a fix when this share of the scan's points lie on the map.
+const MIN_INLIER_SHARE: f64 = 0.5;
+/// Consecutive scans whose fits agree within these before the fix is taken.
+const CONFIRM_SCANS: usize = 3;
+const CONFIRM_XY_M: f64 = 0.03;
+const CONFIRM_THETA_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
+/// Give up after this long standing still. Not in the seed.
+const SCAN_MATCH_TIMEOUT_S: f64 = 10.0;
+
+struct ScanMatchLocalizer {
+    tracker: Tracker,
+    search: Option<Search>,
+}
+
+struct Search {
+    hint: Hint,
+    started_s: Option<f64>,
+    /// The fits that agree so far, newest last.
+    confirmed: Vec<Pose2>,
+    best_share: f64,
+}
+
+impl ScanMatchLocalizer {
+    /// The best fit of `points` from seeds round the hint: (pose, share of points on the map).
+    fn search(&self, hint: Hint, points: &[(f64, f64)]) -> Option<(Pose2, f64)> {
+        let headings: Vec<f64> = match hint.heading_rad {
+            Some(h) => (-3..=3)
+                .map(|k| h + f64::from(k) * HEADING_SPREAD_RAD / 3.0)
+                .collect(),
+            None => (0..SEARCH_HEADINGS)
+                .map(|k| k as f64 * std::f64::consts::TAU / SEARCH_HEADINGS as f64)
+                .collect(),
+        };
+        let n = (SEARCH_RADIUS_M / SEARCH_STEP_M).round() as i32;
+        let mut best: Option<(Pose2, usize, f64)> = None;
+        for dy in -n..=n {
+            for dx in -n..=n {
+                for &theta_rad in &headings {
+                    let seed = Pose2 {
+                        x_m: hint.x_m + f64::from(dx) * SEARCH_STEP_M,
+                        y_m: hint.y_m + f64::from(dy) * SEARCH_STEP_M,
+                        theta_rad,
+                    };
+                    let Some(m) = self.tracker.matcher.fit(&self.tracker.field, seed, points)
+                    else {
+                        continue;
+                    };
+                    let better = best.is_none_or(|(_, inl, rms)| {
+                        m.inliers > inl || (m.inliers == inl && m.rms_m < rms)
+                    });
+                    if better {
+                        best = Some((m.pose, m.inliers, m.rms_m));
+                    }
+                }
+            }
+        }
+        best.map(|(p, inliers, _)| (p, inliers as f64 / points.len().max(1) as f64))
+    }
+}
+
+impl Localizer for ScanMatchLocalizer {
+    fn start_global(&mut self, near: Option<Hint>) -> Result<(), String> {
+        let Some(hint) = near else {
+            return Err(
+                "the `scan-match` localizer only tracks: it needs `localize near PLACE` to start from"
+                    .into(),
+            );
+        };
+        self.search = Some(Search {
+            hint,
+            started_s: None,
+            confirmed: Vec::new(),
+            best_share: 0.0,
+        });
+        Ok(())
+    }
+
+    fn global_step(&mut self, _odom: Pose2, scan: Option<&LaserScan>, now_s: f64) -> GlobalStep {
+        let Some(mut s) = self.search.take() else {
+            return GlobalStep::Failed("the localizer was not started".into());
+        };
+        let started = *s.started_s.get_or_insert(now_s);
+        if now_s - started > SCAN_MATCH_TIMEOUT_S {
+            return GlobalStep::Failed(format!(
+                "no pose within {SEARCH_RADIUS_M} m of the place fits the scans for {SCAN_MATCH_TIMEOUT_S} s (best: {:.0} % of the beams on the map, {:.0} % needed)",
+                100.0 * s.best_share,
+                100.0 * MIN_INLIER_SHARE
+            ));
+        }
+        let still = GlobalStep::Drive {
+            v_mps: 0.0,
+            omega_radps: 0.0,
+        };
+        let Some(scan) = scan else {
+            self.search = Some(s);
+            return still;
+        };
+        let points = scan_points(scan, &self.tracker.lidar);
+        let fit = match s.confirmed.last() {
+            // Confirm from the last fit: the robot stands still.
+            Some(&last) => self
+                .tracker
+                .matcher
+                .fit(&self.tracker.field, last, &points)
+                .map(|m| (m.pose, m.inliers as f64 / points.len().max(1) as f64)),
+            None => self.search(s.hint, &points),
+        };
+        match fit {
+            Some((pose, share)) if share >= MIN_INLIER_SHARE => {
+                s.best_share = s.best_share.max(share);
+                let agrees = s.confirmed.last().is_none_or(|l| {
+                    (l.x_m - pose.x_m).hypot(l.y_m - pose.y_m) <= CONFIRM_XY_M
+                        && crate::localize::odometry::wrap_angle(l.theta_rad - pose.theta_rad).abs()
+                            <= CONFIRM_THETA_RAD
+                });
+                if !agrees {
+                    s.confirmed.clear();
+                }
+                s.confirmed.push(pose);
+            }
+            Some((_, share)) => {
+                s.best_share = s.best_share.max(share);
+                s.confirmed.clear();
+            }
+            None => s.confirmed.clear(),
+        }
+        if s.confirmed.len() >= CONFIRM_SCANS {
+            return GlobalStep::Done(fix_of(&s.confirmed));
+        }
+        self.search = Some(s);
+        still
+    }
+
+    fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
+        self.tracker.track(odom, scan)
+    }
+
+    fn set_map(&mut self, grid: &OccupancyGrid) {
+        self.tracker = Tracker::new(grid, &self.tracker.lidar);
+        self.search = None;
+    }
+}
+
+/// The newest fit, with the spread of the agreeing fits as its covariance
+/// (at least a map cell's worth: the fits share the scan's noise).
+fn fix_of(fits: &[Pose2]) -> Fix {
+    let n = fits.len() as f64;
+    let pose = fits[fits.len() - 1];
+    let mean = |f: fn(&Pose2) -> f64| fits.iter().map(f).sum::<f64>() / n;
+    let (mx, my) = (mean(|p| p.x_m), mean(|p| p.y_m));
+    let var =
+        |f: fn(&Pose2) -> f64, m: f64| fits.iter().map(|p| (f(p) - m).powi(2)).sum::<f64>() / n;
+    let dtheta: Vec<f64> = fits
+        .iter()
+        .map(|p| crate::localize::odometry::wrap_angle(p.theta_rad - pose.theta_rad))
+        .collect();
+    let mt = dtheta.iter().sum::<f64>() / n;
+    let vt = dtheta.iter().map(|d| (d - mt).powi(2)).sum::<f64>() / n;
+    const FLOOR_M2: f64 = 0.025 * 0.025;
+    const FLOOR_RAD2: f64 = 0.01 * 0.01;
+    Fix {
+        pose,
+        covariance: [
+            [var(|p| p.x_m, mx).max(FLOOR_M2), 0.0, 0.0],
+            [0.0, var(|p| p.y_m, my).max(FLOOR_M2), 0.0],
+            [0.0, 0.0, vt.max(FLOOR_RAD2)],
+        ],
+    }
+}

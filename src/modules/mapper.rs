@@ -1,0 +1,145 @@
+//! The `mapper` slot: SLAM during `map room`, one scan at a time, with a
+//! map to explore on while it runs, finishing with the map it built.
+//!
+//! - `icp-graph` (the seed's, DESIGN.md §3.4): [`crate::slam::mapper::Mapper`],
+//!   point-to-line ICP to a submap of recent keyframes, a keyframe pose
+//!   graph with loop closures, log-odds occupancy. Its exploring settings
+//!   are below; a recorded log (`rover slam`) uses the mapper's own.
+
+use super::MapperKind;
+use crate::map::OccupancyGrid;
+use crate::robot::{LaserScan, Pose2};
+use crate::slam::mapper::{Mapper as IcpGraphMapper, MapperOptions};
+use crate::slam::occupancy::LogOddsGrid;
+use crate::slam::preprocess::PreprocessOptions;
+
+/// Keyframe and submap settings while exploring. Not in the seed.
+const EXPLORE_KEYFRAME_ANGLE_RAD: f64 = 0.5;
+const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
+const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
+const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
+const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
+const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
+
+/// What a mapper is started with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapperStart {
+    /// The room's size limit each way from the start: the live map covers
+    /// twice that round the start.
+    pub max_width_m: f64,
+    pub max_height_m: f64,
+    /// A beam with no return clears free space out to this far (the lidar's
+    /// reliable range).
+    pub clear_no_return_m: f64,
+}
+
+/// What a finished mapper hands over.
+#[derive(Debug, Clone)]
+pub struct BuiltMap {
+    pub grid: OccupancyGrid,
+    pub pose: Pose2,
+    pub scans: usize,
+    pub keyframes: usize,
+    pub loop_closures: usize,
+}
+
+pub trait Mapper {
+    /// Add a scan taken at odometry pose `odom` (the mapper's prior);
+    /// returns the corrected pose.
+    fn add_scan(&mut self, odom: Pose2, scan: &LaserScan) -> Pose2;
+    /// The map so far, for exploring on.
+    fn live_map(&mut self) -> OccupancyGrid;
+    /// Optimise once more and build the final map.
+    fn finish(&mut self) -> BuiltMap;
+}
+
+pub fn new_mapper(kind: MapperKind, start: MapperStart) -> Box<dyn Mapper> {
+    match kind {
+        MapperKind::IcpGraph => Box::new(IcpGraph::new(start)),
+    }
+}
+
+struct IcpGraph {
+    mapper: IcpGraphMapper,
+    start: MapperStart,
+    /// Each scan cast at its pose as it comes; recast from all scans after
+    /// a loop closure moves the poses.
+    live: Option<LogOddsGrid>,
+    recast: bool,
+}
+
+impl IcpGraph {
+    fn new(start: MapperStart) -> IcpGraph {
+        // In-place spins are where scan-to-submap matching drifts in heading:
+        // keyframes by angle would fill the submap with the spin's own
+        // (drifting) views, pushing out the ones that anchor it.
+        let opts = MapperOptions {
+            keyframe_angle_rad: EXPLORE_KEYFRAME_ANGLE_RAD,
+            submap_keyframes: EXPLORE_SUBMAP_KEYFRAMES,
+            submap_nearby_m: EXPLORE_SUBMAP_NEARBY_M,
+            // At 10 scans a second and ≤ 3 km/h the robot moves ≤ 9 cm a
+            // scan: a bigger correction is a wrong match (often right after
+            // a bumper contact, when the wheels slip).
+            max_correction_m: EXPLORE_MAX_CORRECTION_M,
+            max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
+            // In open space the view may be one pillar or one wall: a match
+            // that does not pin the pose slides, and the heading drifts with
+            // it. Keep the odometry instead. Over 5 seeds in the plant and
+            // the seed room, 0.02 took the mean max pose error from 1.8 m
+            // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
+            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
+            // A beam with no return says the room is open that far: in a
+            // 10 m room the 3.5 m lidar sees no wall from the middle, and
+            // without this the middle stays unknown until driven through.
+            preprocess: PreprocessOptions {
+                clear_no_return_m: start.clear_no_return_m,
+                ..PreprocessOptions::default()
+            },
+            ..MapperOptions::default()
+        };
+        IcpGraph {
+            mapper: IcpGraphMapper::new(opts),
+            start,
+            live: None,
+            recast: false,
+        }
+    }
+}
+
+impl Mapper for IcpGraph {
+    fn add_scan(&mut self, odom: Pose2, scan: &LaserScan) -> Pose2 {
+        let report = self.mapper.add_scan(Some(odom), scan);
+        if report.closures_accepted > 0 {
+            self.recast = true;
+        } else if let Some(live) = self.live.as_mut() {
+            self.mapper.cast_last(live);
+        }
+        self.mapper.pose()
+    }
+
+    fn live_map(&mut self) -> OccupancyGrid {
+        if self.recast || self.live.is_none() {
+            let (w, h) = (self.start.max_width_m, self.start.max_height_m);
+            let mut live =
+                LogOddsGrid::covering([-w, -h], [w, h], &self.mapper.options().occupancy);
+            self.mapper.cast_all(&mut live);
+            self.live = Some(live);
+            self.recast = false;
+        }
+        self.live
+            .as_ref()
+            .map(LogOddsGrid::to_grid)
+            .unwrap_or_else(|| self.mapper.build_map())
+    }
+
+    fn finish(&mut self) -> BuiltMap {
+        self.mapper.finish();
+        BuiltMap {
+            grid: self.mapper.build_map(),
+            pose: self.mapper.pose(),
+            scans: self.mapper.stats.scans,
+            keyframes: self.mapper.keyframes(),
+            loop_closures: self.mapper.stats.closures.len(),
+        }
+    }
+}
