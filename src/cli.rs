@@ -1,15 +1,12 @@
 //! The command line. Exit codes: 0 success, 1 the input is invalid (or, for
 //! `fmt --check`, not formatted), 2 usage or I/O error.
 
-use crate::diagnostic::Diagnostic;
-use crate::map::Map;
-use crate::mission::{check, fmt, parser, summary};
-use crate::places::{Places, places_path};
-use crate::source::Source;
-use crate::units::human_duration;
+//! The command bodies live in `cmd/`; this file holds the clap definitions
+//! and the dispatch.
+
+use crate::exit::Outcome;
 use clap::{Parser, Subcommand};
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -136,6 +133,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// List the algorithm slots (planner, follower, localizer, mapper,
+    /// detector) and every module that can fill each; a robot profile
+    /// chooses under `modules:`.
+    Modules {
+        #[arg(long)]
+        json: bool,
+    },
     /// Inspect map bundles.
     Map {
         #[command(subcommand)]
@@ -208,13 +212,6 @@ fn parse_length(s: &str) -> Result<f64, String> {
     }
 }
 
-/// How a command ended.
-pub enum Outcome {
-    Ok,
-    Invalid,
-    IoError,
-}
-
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -224,12 +221,13 @@ pub fn main() -> ExitCode {
         }
     };
     let outcome = match cli.command {
-        Command::Check { mission, json } => cmd_check(&mission, json),
-        Command::Fmt { missions, check } => cmd_fmt(&missions, check),
+        Command::Check { mission, json } => crate::cmd::check::run(&mission, json),
+        Command::Fmt { missions, check } => crate::cmd::fmt::run(&missions, check),
         Command::Map {
             command: MapCommand::Info { map, json },
-        } => cmd_map_info(&map, json),
-        Command::Bench { missions } => crate::exec::cmd::bench(&missions),
+        } => crate::cmd::map_info::run(&map, json),
+        Command::Modules { json } => crate::cmd::modules::run(json),
+        Command::Bench { missions } => crate::cmd::bench::run(&missions),
         Command::Plan {
             scen: Some(scen),
             json,
@@ -318,7 +316,7 @@ pub fn main() -> ExitCode {
             out,
             resume,
             seed,
-        } => crate::exec::cmd::exec(crate::exec::cmd::ExecArgs {
+        } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
             realtime,
@@ -327,312 +325,5 @@ pub fn main() -> ExitCode {
             seed,
         }),
     };
-    ExitCode::from(match outcome {
-        Outcome::Ok => 0,
-        Outcome::Invalid => 1,
-        Outcome::IoError => 2,
-    })
-}
-
-pub(crate) fn eprint_diags(diags: &[Diagnostic], source: Option<&Source>) {
-    let mut err = std::io::stderr().lock();
-    for d in diags {
-        let _ = write!(err, "{}", d.render(source));
-    }
-}
-
-/// Read a mission file; `Err` is an I/O problem (exit 2), reported here.
-pub(crate) fn read_mission(path: &Path) -> Result<Source, Outcome> {
-    match crate::yaml::read_text(path, "mission file", parser::MAX_SOURCE_BYTES as u64) {
-        Ok(text) => Ok(Source::new(path, text)),
-        Err(d) => {
-            // Not UTF-8 is bad input (1); missing or unreadable is I/O (2).
-            let invalid = d.message.contains("not UTF-8") || d.message.contains("the limit is");
-            eprint_diags(&[d], None);
-            Err(if invalid {
-                Outcome::Invalid
-            } else {
-                Outcome::IoError
-            })
-        }
-    }
-}
-
-fn cmd_check(path: &Path, json: bool) -> Outcome {
-    let source = match read_mission(path) {
-        Ok(s) => s,
-        Err(o) => return o,
-    };
-    let result = check::check_source(&source);
-    match result {
-        Ok(checked) => {
-            let s = summary::summarize(&checked);
-            if json {
-                let diags: Vec<_> = checked
-                    .warnings
-                    .iter()
-                    .map(|d| d.to_json(Some(&source)))
-                    .collect();
-                let out = serde_json::json!({ "valid": true, "plan": checked.plan, "summary": s, "diagnostics": diags });
-                println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-            } else {
-                eprint_diags(&checked.warnings, Some(&source));
-                print!("{}", render_summary(&s, checked.warnings.len()));
-            }
-            Outcome::Ok
-        }
-        Err(diags) => {
-            if json {
-                let d: Vec<_> = diags.iter().map(|d| d.to_json(Some(&source))).collect();
-                let out = serde_json::json!({ "valid": false, "diagnostics": d });
-                println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-            } else {
-                eprint_diags(&diags, Some(&source));
-                let n = diags.iter().filter(|d| d.is_error()).count();
-                eprintln!(
-                    "{}: {n} error{} found; the mission is not valid",
-                    path.display(),
-                    if n == 1 { "" } else { "s" }
-                );
-            }
-            Outcome::Invalid
-        }
-    }
-}
-
-fn render_summary(s: &summary::Summary, warnings: usize) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{}: mission \"{}\" is valid{}",
-        s.file,
-        s.mission,
-        match warnings {
-            0 => String::new(),
-            1 => " (1 warning)".into(),
-            n => format!(" ({n} warnings)"),
-        }
-    );
-    let map = s.map.as_deref().unwrap_or("none");
-    let _ = writeln!(
-        out,
-        "  map {map}, robot {}, speed {:.2} m/s, {} known sensors\n",
-        s.robot, s.speed_limit_mps, s.known_sensors
-    );
-    let _ = writeln!(
-        out,
-        "  {:>4}  {:<44} {:>9} {:>9}",
-        "line", "step", "distance", "time"
-    );
-    for r in &s.steps {
-        let text = format!("{}{}", "  ".repeat(r.depth), r.text);
-        let note = r
-            .note
-            .as_deref()
-            .map(|n| format!("  ({n})"))
-            .unwrap_or_default();
-        let _ = writeln!(
-            out,
-            "  {:>4}  {:<44} {:>7.1} m {:>9}{note}",
-            r.line,
-            text,
-            r.distance_m,
-            human_duration(r.duration_s)
-        );
-    }
-    let _ = writeln!(
-        out,
-        "  {:>4}  {:<44} {:>7.1} m {:>9}",
-        "",
-        "total",
-        s.total_distance_m,
-        human_duration(s.total_duration_s)
-    );
-    out
-}
-
-fn cmd_fmt(paths: &[PathBuf], check_only: bool) -> Outcome {
-    let mut worst = Outcome::Ok;
-    for path in paths {
-        let source = match read_mission(path) {
-            Ok(s) => s,
-            Err(o) => {
-                worst = max(worst, o);
-                continue;
-            }
-        };
-        let mission = match parser::parse(&source) {
-            Ok(m) => m,
-            Err(diags) => {
-                eprint_diags(&diags, Some(&source));
-                worst = max(worst, Outcome::Invalid);
-                continue;
-            }
-        };
-        let formatted = fmt::format(&source, &mission);
-        if formatted == source.text {
-            continue;
-        }
-        if check_only {
-            eprintln!(
-                "{}: not formatted; run `rover fmt {}`",
-                path.display(),
-                path.display()
-            );
-            worst = max(worst, Outcome::Invalid);
-        } else if let Err(e) = write_atomically(path, formatted.as_bytes()) {
-            eprintln!("error: cannot write {}: {e}", path.display());
-            worst = max(worst, Outcome::IoError);
-        }
-    }
-    worst
-}
-
-fn max(a: Outcome, b: Outcome) -> Outcome {
-    let rank = |o: &Outcome| match o {
-        Outcome::Ok => 0,
-        Outcome::Invalid => 1,
-        Outcome::IoError => 2,
-    };
-    if rank(&b) > rank(&a) { b } else { a }
-}
-
-/// Write to a temporary file beside `path`, then rename: the old file is
-/// either fully replaced or left as it was.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.rover-tmp"));
-    std::fs::write(&tmp, bytes)?;
-    if let Ok(meta) = std::fs::metadata(path) {
-        let _ = std::fs::set_permissions(&tmp, meta.permissions());
-    }
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
-}
-
-fn cmd_map_info(path: &Path, json: bool) -> Outcome {
-    let map = match Map::load(path) {
-        Ok(m) => m,
-        Err(e) => {
-            let io = matches!(e, crate::map::MapError::Io { .. });
-            eprint_diags(&[check::map_diagnostic(&e)], None);
-            return if io {
-                Outcome::IoError
-            } else {
-                Outcome::Invalid
-            };
-        }
-    };
-    let ppath = places_path(path);
-    let places = if ppath.is_file() {
-        match Places::load(&ppath) {
-            Ok(p) => Some(p),
-            Err(d) => {
-                eprint_diags(&[d], None);
-                return Outcome::Invalid;
-            }
-        }
-    } else {
-        None
-    };
-    let info = crate::map::info(&map);
-    if json {
-        let out = serde_json::json!({ "map": path.display().to_string(), "info": info, "places": places });
-        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-        return Outcome::Ok;
-    }
-    let f = &info.fractions;
-    println!("map {}", path.display());
-    println!(
-        "  image       {} ({} x {} px)",
-        info.image, info.width_px, info.height_px
-    );
-    println!(
-        "  size        {:.2} m x {:.2} m at {} m/px",
-        info.width_m, info.height_m, info.resolution_m
-    );
-    println!(
-        "  origin      x {} m, y {} m, yaw {} rad",
-        info.origin[0], info.origin[1], info.origin[2]
-    );
-    println!(
-        "  mode        {} (negate {}, occupied > {}, free < {})",
-        info.mode.as_str(),
-        u8::from(info.negate),
-        info.occupied_thresh,
-        info.free_thresh
-    );
-    println!(
-        "  cells       {:.1} % free, {:.1} % occupied, {:.1} % unknown",
-        100.0 * f.free,
-        100.0 * f.occupied,
-        100.0 * f.unknown
-    );
-    for w in &info.warnings {
-        println!("  warning     {w}");
-    }
-    if !info.unknown_keys.is_empty() {
-        println!(
-            "  ignored     {} (keys Nav2 does not read)",
-            info.unknown_keys.join(", ")
-        );
-    }
-    match places {
-        None => println!("  places      none ({} does not exist)", ppath.display()),
-        Some(p) => {
-            let list = |v: Vec<String>| {
-                if v.is_empty() {
-                    "none".to_string()
-                } else {
-                    v.join(", ")
-                }
-            };
-            println!(
-                "  places      {}",
-                list(
-                    p.places
-                        .iter()
-                        .map(|(n, q)| format!("{n} ({:.2}, {:.2})", q.x_m, q.y_m))
-                        .collect()
-                )
-            );
-            println!(
-                "  sensors     {}",
-                list(
-                    p.sensors
-                        .iter()
-                        .map(|s| format!("{} {} ({:.2}, {:.2})", s.id, s.ble_address, s.x_m, s.y_m))
-                        .collect()
-                )
-            );
-            println!(
-                "  zones       {}",
-                list(
-                    p.zones
-                        .iter()
-                        .map(|(n, z)| format!("{n} ({:.1} m²)", z.area_m2()))
-                        .collect()
-                )
-            );
-            println!(
-                "  keepout     {}",
-                list(
-                    p.keepout
-                        .iter()
-                        .map(|(n, z)| format!("{n} ({:.1} m²)", z.area_m2()))
-                        .collect()
-                )
-            );
-        }
-    }
-    Outcome::Ok
+    ExitCode::from(outcome.code())
 }

@@ -10,6 +10,8 @@ pub mod cmd;
 pub mod control;
 pub mod diagnostic;
 pub mod exec;
+pub mod exit;
+pub mod files;
 pub mod localize;
 pub mod map;
 pub mod mission;

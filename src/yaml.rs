@@ -16,7 +16,10 @@ pub fn load<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T, Diagnosti
 pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Diagnostic> {
     serde_saphyr::from_str::<T>(text).map_err(|e| {
         let message = first_line(&e.to_string());
-        let d = Diagnostic::file_error(path, format!("invalid YAML: {message}"));
+        let mut d = Diagnostic::file_error(path, format!("invalid YAML: {message}"));
+        if let Some(help) = unknown_field_help(&message) {
+            d = d.with_help(help);
+        }
         match e.location() {
             Some(loc) if loc.line() > 0 => {
                 d.at_line_col(loc.line() as usize, loc.column() as usize)
@@ -65,6 +68,15 @@ pub fn io_reason(e: &std::io::Error) -> String {
         std::io::ErrorKind::PermissionDenied => "permission denied".into(),
         _ => e.to_string(),
     }
+}
+
+/// For serde's "unknown field `x`, expected one of a, b": did you mean?
+fn unknown_field_help(message: &str) -> Option<String> {
+    let rest = message.split("unknown field `").nth(1)?;
+    let (wrong, rest) = rest.split_once('`')?;
+    let expected = rest.split("expected one of ").nth(1)?;
+    let names = expected.split(", ").map(|n| n.trim_matches('`'));
+    crate::diagnostic::did_you_mean(wrong, names).map(|s| format!("did you mean `{s}`?"))
 }
 
 fn first_line(s: &str) -> String {

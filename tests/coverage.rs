@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use rover::cli::Outcome;
+use rover::exit::Outcome;
 use rover::map::{Map, OCCUPIED, OccupancyGrid, UNKNOWN};
 use rover::mission::check::Bundle;
 use rover::places::{Places, Zone, places_path};

@@ -5,7 +5,7 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use rover::cli::Outcome;
+use rover::exit::Outcome;
 use rover::plan::movingai::{Problem, parse_map, parse_scen};
 use rover::plan::{Traversability, grid_astar};
 use std::fs;

@@ -5,7 +5,7 @@
 //! `NAME.input.png`, the three methods' outputs and, for the small images,
 //! the squared distance medial_axis returns. Regenerate them with that script.
 
-use rover::cli::Outcome;
+use rover::exit::Outcome;
 use rover::plan::skeleton::{
     DEFAULT_TIEBREAK_SEED, Method, lee, medial_axis, medial_axis_with_distance, numpy_permutation,
     skeletonize, squared_distance_to_background, zhang,

@@ -9,8 +9,8 @@
 //! drives the path is printed beside them.
 
 use super::picture::Picture;
-use crate::cli::{Outcome, eprint_diags};
 use crate::diagnostic::{Diagnostic, did_you_mean};
+use crate::exit::{Outcome, eprint_diags};
 use crate::map::{Map, MapError};
 use crate::mission::check::map_diagnostic;
 use crate::places::{Places, places_path};

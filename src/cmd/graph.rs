@@ -6,8 +6,8 @@
 //! `.gz` are unpacked. The output graph is written to a temporary file beside
 //! `OUT` and renamed over it, so a failed write never destroys `OUT`.
 
-use crate::cli::{Outcome, eprint_diags};
 use crate::diagnostic::Diagnostic;
+use crate::exit::{Outcome, eprint_diags};
 use crate::slam::g2o;
 use crate::slam::pose_graph::{OptimizeOptions, OptimizeReport};
 use crate::slam::relations::{self, ScoreOptions};

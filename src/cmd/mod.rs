@@ -1,8 +1,14 @@
 //! Subcommands that are more than a few lines: each reads its inputs, calls
 //! the algorithms, and prints. `cli.rs` parses arguments and dispatches here.
 
+pub mod bench;
+pub mod check;
 pub mod coverage;
+pub mod exec;
+pub mod fmt;
 pub mod graph;
+pub mod map_info;
+pub mod modules;
 pub mod picture;
 pub mod plan;
 pub mod scen;

@@ -88,6 +88,6 @@ impl Picture {
             let mut w = enc.write_header().map_err(std::io::Error::other)?;
             w.write_image_data(&bytes).map_err(std::io::Error::other)?;
         }
-        crate::cli::write_atomically(path, &out)
+        crate::files::write_atomically(path, &out)
     }
 }

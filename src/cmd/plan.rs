@@ -2,7 +2,7 @@
 //! the route planner on a map bundle, with its figures and a picture.
 
 use super::picture::Picture;
-use crate::cli::{Outcome, eprint_diags};
+use crate::exit::{Outcome, eprint_diags};
 use crate::map::Map;
 use crate::mission::check::map_diagnostic;
 use crate::places::{Places, places_path};

@@ -6,8 +6,8 @@
 //! every length is within [`TOLERANCE`] of the optimum; 1 when one is not, a
 //! goal is unreachable, or a file is malformed; 2 when a file cannot be read.
 
-use crate::cli::{Outcome, eprint_diags};
 use crate::diagnostic::Diagnostic;
+use crate::exit::{Outcome, eprint_diags};
 use crate::plan::movingai::{Problem, parse_map, parse_scen};
 use crate::plan::{Traversability, grid_astar};
 use std::path::{Path, PathBuf};

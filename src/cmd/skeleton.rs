@@ -13,8 +13,8 @@
 //! - Exit codes: 0 written; 1 the input is not a binary image (undecodable,
 //!   empty, too large, or more than two values); 2 a file cannot be read or written.
 
-use crate::cli::{Outcome, eprint_diags};
 use crate::diagnostic::Diagnostic;
+use crate::exit::{Outcome, eprint_diags};
 use crate::map::{MAX_SIDE_PX, Pgm};
 use std::path::{Path, PathBuf};
 use std::time::Instant;

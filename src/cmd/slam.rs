@@ -5,8 +5,8 @@
 //! This file does the I/O (reading, gunzip, writing) and picks the options
 //! for the log's sensor; `crate::slam` does the rest.
 
-use crate::cli::Outcome;
 use crate::cmd::picture::Picture;
+use crate::exit::Outcome;
 use crate::map::Map;
 use crate::robot::Pose2;
 use crate::slam::icp::IcpMetric;
@@ -216,14 +216,14 @@ pub fn run_log(args: SlamArgs) -> Outcome {
                 s.stamp_s, p.x_m, p.y_m, p.theta_rad
             ));
         }
-        if let Err(e) = crate::cli::write_atomically(path, text.as_bytes()) {
+        if let Err(e) = crate::files::write_atomically(path, text.as_bytes()) {
             eprintln!("error: {}: cannot write the poses: {e}", path.display());
             return Outcome::IoError;
         }
     }
     if let Some(path) = &args.graph {
         let text = crate::slam::g2o::to_string(&unoptimised(&r.mapper.graph));
-        if let Err(e) = crate::cli::write_atomically(path, text.as_bytes()) {
+        if let Err(e) = crate::files::write_atomically(path, text.as_bytes()) {
             eprintln!("error: {}: cannot write the graph: {e}", path.display());
             return Outcome::IoError;
         }

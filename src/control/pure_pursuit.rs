@@ -44,7 +44,7 @@ impl PurePursuitParams {
     pub fn new(common: FollowerParams) -> PurePursuitParams {
         PurePursuitParams {
             lookahead_m: 0.25,
-            turn_in_place_rad: 60f64.to_radians(),
+            turn_in_place_rad: 25f64.to_radians(),
             min_approach_mps: 0.5 / 3.6,
             slowdown_per_s: 1.5,
             common,

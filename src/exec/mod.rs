@@ -9,7 +9,6 @@
 //! do no I/O.
 
 pub mod actions;
-pub mod cmd;
 pub mod context;
 pub mod explore;
 pub mod localize;

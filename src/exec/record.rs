@@ -189,7 +189,7 @@ impl RunDir {
 
 fn write_json<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    crate::cli::write_atomically(path, format!("{text}\n").as_bytes())
+    crate::files::write_atomically(path, format!("{text}\n").as_bytes())
 }
 
 /// `20261214T205733Z`, from the system clock, UTC, without a date crate.

@@ -135,6 +135,37 @@ pub enum FailurePolicy {
     ReturnTo(NamedPose),
 }
 
+impl Plan {
+    /// The module slots this plan's steps use, in slot order. Tracking (the
+    /// localizer) runs under every mission that has a map or builds one.
+    pub fn slots_used(&self) -> Vec<crate::modules::Slot> {
+        use crate::modules::Slot;
+        fn walk(steps: &[PlanStep], out: &mut Vec<Slot>) {
+            for s in steps {
+                let used: &[Slot] = match &s.action {
+                    Action::Goto { .. } => &[Slot::Planner, Slot::Follower],
+                    Action::Sweep { .. } => &[Slot::Follower, Slot::Detector],
+                    Action::Detect { .. } => &[Slot::Detector],
+                    Action::MapRoom { .. } => &[Slot::Follower, Slot::Mapper],
+                    _ => &[],
+                };
+                out.extend_from_slice(used);
+                if let FailurePolicy::ReturnTo(_) = s.on_failure {
+                    out.extend_from_slice(&[Slot::Planner, Slot::Follower]);
+                }
+                for body in s.action.body() {
+                    walk(body, out);
+                }
+            }
+        }
+        let mut out = vec![Slot::Localizer];
+        walk(&self.steps, &mut out);
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
 impl Action {
     pub fn body(&self) -> Vec<&[PlanStep]> {
         match self {

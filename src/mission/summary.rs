@@ -24,6 +24,14 @@ pub struct Summary {
     pub total_distance_m: f64,
     pub total_duration_s: f64,
     pub known_sensors: usize,
+    /// The module each slot the plan uses runs, from the robot profile.
+    pub modules: Vec<ModuleUse>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ModuleUse {
+    pub slot: crate::modules::Slot,
+    pub module: &'static str,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -83,6 +91,16 @@ pub fn summarize(checked: &Checked) -> Summary {
             .bundle
             .as_ref()
             .map_or(0, |b| b.places.sensors.len()),
+        modules: {
+            let set = checked.robot.module_set();
+            plan.slots_used()
+                .into_iter()
+                .map(|slot| ModuleUse {
+                    slot,
+                    module: set.name(slot),
+                })
+                .collect()
+        },
     }
 }
 

@@ -6,10 +6,12 @@
 //!   Gauss-Newton fit of each scan to the map's distance field, from the
 //!   odometry pose (what rover has always done after `localize`).
 //! - `scan-match`: tracking only, the same fits. `localize near PLACE`
-//!   stands still, searches poses round the place (±0.5 m; every 15° when
-//!   the place has no heading, else ±15°) for the fit with most beams on
-//!   the map, and takes it once three scans in a row confirm it. Without
-//!   `near` it refuses: it cannot find the robot anywhere on the map.
+//!   stands still, searches poses round the place (±0.5 m, every 15° of
+//!   heading: `near` names where the robot is, not which way it faces; in
+//!   the plant it starts beside the dock facing away from it) for the fit
+//!   with most beams on the map, and takes it once three scans in a row
+//!   confirm it. Without `near` it refuses: it cannot find the robot
+//!   anywhere on the map.
 
 use super::LocalizerKind;
 use crate::localize::{
@@ -192,8 +194,6 @@ impl Localizer for ParticleFilterLocalizer {
 const SEARCH_RADIUS_M: f64 = 0.5;
 const SEARCH_STEP_M: f64 = 0.125;
 const SEARCH_HEADINGS: usize = 24;
-/// With a heading given, search ±15° in 5° steps.
-const HEADING_SPREAD_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
 /// A fit is a fix when this share of the scan's points lie on the map.
 const MIN_INLIER_SHARE: f64 = 0.5;
 /// Consecutive scans whose fits agree within these before the fix is taken.
@@ -219,14 +219,10 @@ struct Search {
 impl ScanMatchLocalizer {
     /// The best fit of `points` from seeds round the hint: (pose, share of points on the map).
     fn search(&self, hint: Hint, points: &[(f64, f64)]) -> Option<(Pose2, f64)> {
-        let headings: Vec<f64> = match hint.heading_rad {
-            Some(h) => (-3..=3)
-                .map(|k| h + f64::from(k) * HEADING_SPREAD_RAD / 3.0)
-                .collect(),
-            None => (0..SEARCH_HEADINGS)
-                .map(|k| k as f64 * std::f64::consts::TAU / SEARCH_HEADINGS as f64)
-                .collect(),
-        };
+        let first = hint.heading_rad.unwrap_or(0.0);
+        let headings: Vec<f64> = (0..SEARCH_HEADINGS)
+            .map(|k| first + k as f64 * std::f64::consts::TAU / SEARCH_HEADINGS as f64)
+            .collect();
         let n = (SEARCH_RADIUS_M / SEARCH_STEP_M).round() as i32;
         let mut best: Option<(Pose2, usize, f64)> = None;
         for dy in -n..=n {

@@ -1,9 +1,9 @@
 //! `rover exec` as a command: find the mission, check it, pick the robot
 //! (the simulator, for now), run, print the summary, set the exit code.
 
-use super::record::{Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash};
-use super::run::{Resume, RunOptions, reading_line, run};
-use crate::cli::{Outcome, eprint_diags, read_mission};
+use crate::exec::record::{Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash};
+use crate::exec::run::{Resume, RunOptions, reading_line, run};
+use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::map::Map;
 use crate::mission::check;
 use crate::sim::{Sim, SimOptions};
@@ -23,7 +23,7 @@ pub struct ExecArgs {
     pub seed: Option<u64>,
 }
 
-fn usage(msg: impl std::fmt::Display) -> Outcome {
+pub(super) fn usage(msg: impl std::fmt::Display) -> Outcome {
     eprintln!("error: {msg}");
     Outcome::IoError
 }
@@ -136,7 +136,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's
 /// world file) and its true layout. Reports its own errors.
-fn simulator(
+pub(super) fn simulator(
     checked: &check::Checked,
     mission_path: &Path,
     world_file: Option<&Path>,
@@ -184,90 +184,6 @@ fn simulator(
         Outcome::Invalid
     })?;
     Ok((sim, layout.grid))
-}
-
-/// `rover bench`: each mission twice, camera off (as `exec` runs: nothing
-/// reads frames until the vision issue lands) and camera on (every sensor
-/// at its real rate), into a temporary run folder.
-pub fn bench(missions: &[PathBuf]) -> Outcome {
-    let defaults = [
-        PathBuf::from("missions/known-sensors.mis"),
-        PathBuf::from("missions/route.mis"),
-        PathBuf::from("missions/test-course.mis"),
-    ];
-    let missions = if missions.is_empty() {
-        &defaults[..]
-    } else {
-        missions
-    };
-    let scratch = std::env::temp_dir().join(format!("rover-bench-{}", std::process::id()));
-    println!(
-        "{:<32} {:>8} {:>10} {:>12} {:>10} {:>12}",
-        "mission", "sim s", "wall s", "x real time", "wall s", "x real time"
-    );
-    println!(
-        "{:<32} {:>8} {:>23} {:>23}",
-        "", "", "camera off", "camera on"
-    );
-    let mut worst = Outcome::Ok;
-    for mission in missions {
-        let source = match read_mission(mission) {
-            Ok(s) => s,
-            Err(o) => return o,
-        };
-        let checked = match check::check_source(&source) {
-            Ok(c) => c,
-            Err(diags) => {
-                eprint_diags(&diags, Some(&source));
-                return Outcome::Invalid;
-            }
-        };
-        let mut cells = Vec::new();
-        let mut sim_s = 0.0;
-        for camera in [false, true] {
-            let (mut sim, truth_layout) =
-                match simulator(&checked, mission, None, None, None, camera) {
-                    Ok(s) => s,
-                    Err(o) => return o,
-                };
-            let stem = mission
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let mut dir = match RunDir::create(&scratch, &stem) {
-                Ok(d) => d,
-                Err(e) => return usage(format!("cannot create {}: {e}", scratch.display())),
-            };
-            let options = RunOptions {
-                realtime: false,
-                interrupt: Arc::new(AtomicBool::new(false)),
-                progress: None,
-                truth_layout: Some(truth_layout),
-            };
-            let report = match run(&checked, &source.text, &mut sim, &mut dir, None, &options) {
-                Ok(r) => r,
-                Err(e) => return usage(e),
-            };
-            if report.outcome != RunOutcome::Succeeded {
-                worst = Outcome::Invalid;
-            }
-            sim_s = report.sim_time_s;
-            cells.push(format!(
-                "{:>10.2} {:>12.1}",
-                report.wall_time_s,
-                report.sim_time_s / report.wall_time_s.max(1e-9)
-            ));
-        }
-        println!(
-            "{:<32} {:>8.1} {} {}",
-            mission.display(),
-            sim_s,
-            cells[0],
-            cells[1]
-        );
-    }
-    let _ = std::fs::remove_dir_all(&scratch);
-    worst
 }
 
 /// One screen: outcome, figures, each step's status, readings, where the files are.
