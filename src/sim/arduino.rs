@@ -17,7 +17,6 @@
 //! - [`Arduino::stop`] zeroes the setpoints and cuts the duty at once; the
 //!   PIDs stay off (duty 0, integrals reset) until the next setpoint.
 
-use super::drive::DriveParams;
 use crate::control::Pid;
 use crate::profile::RobotProfile;
 
@@ -40,7 +39,9 @@ pub(crate) struct Arduino {
 }
 
 impl Arduino {
-    pub fn new(profile: &RobotProfile, drive: &DriveParams) -> Arduino {
+    /// The PIDs run at `pid_rate_hz` and work in `pid_speed_unit_per_mps`
+    /// units of speed per m/s (3.6 = km/h).
+    pub fn new(profile: &RobotProfile, pid_rate_hz: f64, pid_speed_unit_per_mps: f64) -> Arduino {
         let pid = |g| Pid::new(g, -1.0, 1.0);
         Arduino {
             pids: [pid(profile.pid_left), pid(profile.pid_right)],
@@ -48,8 +49,8 @@ impl Arduino {
             signs: [1.0; 2],
             duty: [0.0; 2],
             halted: true,
-            period_s: 1.0 / drive.pid_rate_hz,
-            unit_per_mps: drive.pid_speed_unit_per_mps,
+            period_s: 1.0 / pid_rate_hz,
+            unit_per_mps: pid_speed_unit_per_mps,
             tick_m: std::f64::consts::PI * profile.wheel_diameter_m
                 / f64::from(profile.encoder_ticks_per_wheel_rev),
             since_s: 0.0,

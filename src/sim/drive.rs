@@ -76,7 +76,7 @@ impl Drive {
             )
         };
         Drive {
-            arduino: Arduino::new(profile, params),
+            arduino: Arduino::new(profile, params.pid_rate_hz, params.pid_speed_unit_per_mps),
             wheels: [wheel(0, params.left), wheel(1, params.right)],
             track_m: profile.wheel_base_m,
             slip: SlipProcess {
