@@ -30,12 +30,12 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("plan: inflate + roadmap build + query + spline", |bch| {
         bch.iter(|| {
-            let t = rover::mission::check::traversability(&map, &places, 0.2);
+            let t = rover::bundle::traversability(&map, &places, 0.2);
             let p = RoadmapPlanner::new(t, rover::plan::skeleton::zhang);
             black_box(query(&p))
         })
     });
-    let t = rover::mission::check::traversability(&map, &places, 0.2);
+    let t = rover::bundle::traversability(&map, &places, 0.2);
     let cached = RoadmapPlanner::new(t, rover::plan::skeleton::zhang);
     c.bench_function("plan: query + spline on a cached roadmap", |bch| {
         bch.iter(|| black_box(query(&cached)))

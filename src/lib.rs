@@ -2,9 +2,11 @@
 //!
 //! The pipeline reads off the module names: `mission` parses and checks mission
 //! text into a `Plan`; `map`, `places`, `world` and `robot` load the files a
-//! mission is checked against; `plan` holds the path-search algorithms.
+//! mission is checked against; `bundle` readies a map and its places for a
+//! robot; `plan` holds the path-search algorithms.
 
 pub mod bt;
+pub mod bundle;
 pub mod cli;
 pub mod cmd;
 pub mod control;

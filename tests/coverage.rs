@@ -4,9 +4,9 @@
 
 mod common;
 use common::*;
+use rover::bundle::Bundle;
 use rover::cli::Outcome;
 use rover::map::{Map, OCCUPIED, OccupancyGrid, UNKNOWN};
-use rover::mission::check::Bundle;
 use rover::places::{Places, Zone, places_path};
 use rover::plan::Traversability;
 use rover::plan::coverage::{

@@ -80,8 +80,7 @@ pub fn run(
         .iter()
         .find_map(|n| places.places.get(*n))
         .map(|p| (p.x_m, p.y_m));
-    let traversable =
-        crate::mission::check::traversability(&map, &places, profile.footprint_radius_m);
+    let traversable = crate::bundle::traversability(&map, &places, profile.footprint_radius_m);
     let inflate = t1.elapsed();
 
     let params = CoverageParams {

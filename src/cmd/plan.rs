@@ -60,8 +60,7 @@ fn load(map_path: &Path, skeletonize: Skeletonize) -> Result<Loaded, Outcome> {
     };
     let t1 = Instant::now();
     let profile = RobotProfile::default();
-    let traversable =
-        crate::mission::check::traversability(&map, &places, profile.footprint_radius_m);
+    let traversable = crate::bundle::traversability(&map, &places, profile.footprint_radius_m);
     if !traversable.free.iter().any(|&f| f) {
         eprintln!(
             "error: {}: the map has no free space wide enough for the robot ({} m radius)",

@@ -5,9 +5,9 @@
 use super::context::{BACK_OFF_S, ExecContext};
 use super::record::Reading;
 use crate::bt::{Action, Status};
+use crate::bundle::CLEARANCE_MARGIN_M;
 use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
-use crate::mission::check::CLEARANCE_MARGIN_M;
 use crate::mission::plan::{BleTarget, Goal};
 use crate::plan::{Footprint, densify, grid_astar, shortcut, smooth};
 use crate::robot::BlePoll;

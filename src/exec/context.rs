@@ -5,8 +5,8 @@
 
 use super::record::{Reading, RunDir, StepRecord, StepStatus};
 use crate::bt::{Blackboard, Context, NodeId, Status, StatusChange};
+use crate::bundle::Bundle;
 use crate::localize::{ReversalInterlock, WheelOdometry};
-use crate::mission::check::Bundle;
 use crate::plan::ObstacleLayer;
 use crate::profile::RobotProfile;
 use crate::robot::{Pose2, Robot};

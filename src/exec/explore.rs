@@ -9,10 +9,10 @@
 use super::actions::{PATH_STEP_M, nearest_free};
 use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
+use crate::bundle::Bundle;
 use crate::control::follower::PathFollower;
 use crate::localize::odometry::wrap_angle;
 use crate::map::{Map, OccupancyGrid};
-use crate::mission::check::Bundle;
 use crate::places::Places;
 use crate::plan::frontier::{ExploreParams, explorable, reachable_frontiers};
 use crate::plan::{densify, grid_astar, shortcut};

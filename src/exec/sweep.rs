@@ -84,8 +84,7 @@ impl Sweep {
         ctx.obstacles.apply(
             &mut t,
             Footprint {
-                radius_m: ctx.profile.footprint_radius_m
-                    + crate::mission::check::CLEARANCE_MARGIN_M,
+                radius_m: ctx.profile.footprint_radius_m + crate::bundle::CLEARANCE_MARGIN_M,
             },
         );
         t
