@@ -21,8 +21,8 @@ use std::path::Path;
 const PAIRS: usize = 50;
 
 fn pairs() -> Option<Vec<(Vec<ScanPoint>, Target, Pose2)>> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/hokuyo_urg04lx/breezyslam_exp1.dat");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hokuyo_urg04lx/breezyslam_exp1.dat");
     let bytes = std::fs::read(path).ok()?;
     let log = log::parse(&bytes).ok()?;
     let opts = PreprocessOptions {

@@ -52,8 +52,8 @@ fn main() {
         paths.extend(std::env::split_paths(&extra));
     }
     let mut graphs: Vec<(String, PoseGraph)> = Vec::new();
-    let mit = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/slam_mit_csail/mit-csail.clf.gz");
+    let mit =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/slam_mit_csail/mit-csail.clf.gz");
     if mit.exists() {
         let bytes = slam::read_log(&mit).expect("the MIT-CSAIL log reads");
         let log = rover::slam::log::parse(&bytes).expect("the MIT-CSAIL log parses");

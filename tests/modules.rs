@@ -54,7 +54,10 @@ fn exec_in(dir: &Path) -> (Run, serde_json::Value, PathBuf) {
 fn every_planner_follower_and_localizer_runs_the_round() {
     let choices = [
         ("", ["roadmap", "lqr", "particle-filter"]),
-        ("modules:\n  planner: grid\n", ["grid", "lqr", "particle-filter"]),
+        (
+            "modules:\n  planner: grid\n",
+            ["grid", "lqr", "particle-filter"],
+        ),
         (
             "modules:\n  follower: pure-pursuit\n",
             ["roadmap", "pure-pursuit", "particle-filter"],
@@ -100,8 +103,9 @@ fn check_prints_the_modules_the_plan_uses() {
     let r = rover_in(&dir, &["check", "missions/m.mis"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(
-        r.stdout
-            .contains("modules planner roadmap, follower pure-pursuit, localizer particle-filter\n"),
+        r.stdout.contains(
+            "modules planner roadmap, follower pure-pursuit, localizer particle-filter\n"
+        ),
         "{}",
         r.stdout
     );
@@ -144,7 +148,8 @@ fn a_wrong_module_name_is_a_positioned_error_in_the_profile() {
             .lines()
             .count();
         assert!(
-            r.stderr.contains(&format!("robots/nexus-2wd.yaml:{lines}:")),
+            r.stderr
+                .contains(&format!("robots/nexus-2wd.yaml:{lines}:")),
             "{}",
             r.stderr
         );
@@ -157,7 +162,11 @@ fn a_wrong_module_name_is_a_positioned_error_in_the_profile() {
 
 #[test]
 fn a_module_that_cannot_start_fails_before_the_robot_moves() {
-    let dir = workspace("modules-mobilenet", "modules:\n  detector: mobilenet\n", ROUND);
+    let dir = workspace(
+        "modules-mobilenet",
+        "modules:\n  detector: mobilenet\n",
+        ROUND,
+    );
     let (r, rep, run) = exec_in(&dir);
     assert_eq!(r.code, 1, "{}", r.stdout);
     assert_eq!(rep["outcome"], "failed");
@@ -167,7 +176,13 @@ fn a_module_that_cannot_start_fails_before_the_robot_moves() {
         "{reason}"
     );
     assert_eq!(rep["distance_m"], 0.0);
-    assert!(rep["steps"].as_array().unwrap().iter().all(|s| s["status"] == "not_started"));
+    assert!(
+        rep["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["status"] == "not_started")
+    );
     let files: Vec<_> = std::fs::read_dir(&run)
         .unwrap()
         .flatten()
@@ -194,7 +209,11 @@ fn modules_lists_every_slot_with_one_default() {
             1,
             "{s}"
         );
-        assert!(modules.iter().all(|m| !m["summary"].as_str().unwrap().is_empty()));
+        assert!(
+            modules
+                .iter()
+                .all(|m| !m["summary"].as_str().unwrap().is_empty())
+        );
     }
     let text = rover(&["modules"]);
     assert!(text.stdout.contains("pure-pursuit"), "{}", text.stdout);

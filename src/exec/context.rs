@@ -17,8 +17,8 @@
 use super::explore::MappedRoom;
 use super::record::{Reading, RunDir, StepRecord, StepStatus};
 use crate::bt::{Blackboard, Context, NodeId, Status, StatusChange};
+use crate::bundle::Bundle;
 use crate::localize::{ReversalInterlock, WheelOdometry};
-use crate::mission::check::Bundle;
 use crate::modules::ModuleSet;
 use crate::modules::detector::Detector;
 use crate::modules::follower::{Follower, new_follower};

@@ -8,9 +8,9 @@
 
 use super::context::{BACK_OFF_S, ExecContext};
 use crate::bt::{Action, Status};
+use crate::bundle::Bundle;
 use crate::localize::odometry::wrap_angle;
 use crate::map::{Map, OccupancyGrid};
-use crate::mission::check::Bundle;
 use crate::modules::follower::Follower;
 use crate::modules::mapper::{Mapper, MapperStart};
 use crate::modules::planner::PATH_STEP_M;

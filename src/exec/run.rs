@@ -6,8 +6,8 @@ use super::context::{ExecContext, Link, Modules, Navigation, RunRecord, Settings
 use super::lower::{Lowered, lower};
 use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
+use crate::bundle::Bundle;
 use crate::localize::WheelOdometry;
-use crate::mission::check::Bundle;
 use crate::mission::check::Checked;
 use crate::plan::ObstacleLayer;
 use crate::robot::Pose2;

@@ -86,7 +86,7 @@ impl Sweep {
             &mut t,
             Footprint {
                 radius_m: ctx.settings.profile.footprint_radius_m
-                    + crate::mission::check::CLEARANCE_MARGIN_M,
+                    + crate::bundle::CLEARANCE_MARGIN_M,
             },
         );
         t

@@ -11,7 +11,7 @@
 //!   the shortcut's turn points (no spline).
 
 use super::PlannerKind;
-use crate::mission::check::{Bundle, CLEARANCE_MARGIN_M};
+use crate::bundle::{Bundle, CLEARANCE_MARGIN_M};
 use crate::plan::{
     Footprint, ObstacleLayer, Traversability, densify, grid_astar, nearest_free, shortcut, smooth,
 };
