@@ -1,5 +1,5 @@
 //! A corpus of bad missions under `tests/bad/`, each with its expected stderr
-//! in `NAME.stderr`. `UPDATE_GOLDEN=1 cargo test --test bad_missions` rewrites
+//! in `NAME.stderr`. `UPDATE_GOLDEN=1 cargo test --release --test bad_missions` rewrites
 //! the golden files; review the diff before committing.
 
 mod common;

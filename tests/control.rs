@@ -1,7 +1,7 @@
 //! The LQR against python-control, and the path follower in closed loop on
 //! the ideal unicycle (DESIGN.md §3.1–3.2).
 //!
-//! `cargo test --test control -- --nocapture` prints the max cross-track
+//! `cargo test --release --test control -- --nocapture` prints the max cross-track
 //! error of every course.
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};

@@ -1,6 +1,6 @@
 //! Coverage planning on the shipped maps: the sweep path stays where the
 //! robot fits and out of keepout, covers the floor, and the view poses see
-//! the walls. `cargo test --test coverage -- --nocapture` prints the figures.
+//! the walls. `cargo test --release --test coverage -- --nocapture` prints the figures.
 
 mod common;
 use common::*;

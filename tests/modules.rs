@@ -218,3 +218,26 @@ fn modules_lists_every_slot_with_one_default() {
     let text = rover(&["modules"]);
     assert!(text.stdout.contains("pure-pursuit"), "{}", text.stdout);
 }
+
+#[test]
+fn scan_match_refuses_localize_without_near_at_check_time() {
+    let mission = ROUND.replace("localize near \"dock\" within 0.3 m", "localize");
+    let dir = workspace(
+        "modules-no-near",
+        "modules:\n  localizer: scan-match\n",
+        &mission,
+    );
+    let r = rover_in(&dir, &["check", "missions/m.mis"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("localizes with `scan-match`, which only tracks")
+            && r.stderr.contains("missions/m.mis:6:3"),
+        "{}",
+        r.stderr
+    );
+    // With the particle filter the same mission is valid.
+    let dir = workspace("modules-no-near-pf", "", &mission);
+    let r = rover_in(&dir, &["check", "missions/m.mis"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}

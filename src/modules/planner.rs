@@ -70,7 +70,10 @@ impl Planner for GridRoute {
     }
 }
 
-fn cells(r: &RouteRequest) -> Result<((usize, usize), (usize, usize)), String> {
+/// A grid cell, (column, row).
+type Cell = (usize, usize);
+
+fn cells(r: &RouteRequest) -> Result<(Cell, Cell), String> {
     let grid = &r.bundle.map.grid;
     let from = grid.world_to_cell(r.from.x_m, r.from.y_m).ok_or_else(|| {
         format!(
@@ -89,9 +92,9 @@ fn cells(r: &RouteRequest) -> Result<((usize, usize), (usize, usize)), String> {
 /// the grid searched and the shortcut's turn points.
 fn grid_route(
     r: &RouteRequest,
-    from: (usize, usize),
-    to: (usize, usize),
-) -> Result<(Traversability, Vec<(usize, usize)>), String> {
+    from: Cell,
+    to: Cell,
+) -> Result<(Traversability, Vec<Cell>), String> {
     let radius = r.footprint_radius_m;
     let mut last_err = String::new();
     for (base, margin_r) in [
@@ -132,11 +135,7 @@ fn grid_route(
 
 /// Turn points to map points from the pose to the goal: through a cubic
 /// spline where `spline_on` is given (kept inside it), else straight.
-fn finish(
-    r: &RouteRequest,
-    turns: &[(usize, usize)],
-    spline_on: Option<&Traversability>,
-) -> Vec<(f64, f64)> {
+fn finish(r: &RouteRequest, turns: &[Cell], spline_on: Option<&Traversability>) -> Vec<(f64, f64)> {
     let grid = &r.bundle.map.grid;
     let mut points: Vec<(f64, f64)> = turns
         .iter()

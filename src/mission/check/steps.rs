@@ -158,6 +158,18 @@ impl Checker<'_> {
                 }
             }
             StepKind::Localize { near, within } => {
+                if near.is_none()
+                    && self.robot.module_set().localizer == crate::modules::LocalizerKind::ScanMatch
+                {
+                    self.error(
+                        step.span,
+                        format!(
+                            "robot `{}` localizes with `scan-match`, which only tracks: it cannot find the robot without `near`",
+                            self.robot.name
+                        ),
+                        "write `localize near \"PLACE\"`, or choose `localizer: particle-filter` under `modules:` in the robot profile",
+                    );
+                }
                 let near = near.as_ref().and_then(|n| {
                     let p = self.place(n)?;
                     self.pose_is_usable(
