@@ -241,3 +241,79 @@ fn scan_match_refuses_localize_without_near_at_check_time() {
     let r = rover_in(&dir, &["check", "missions/m.mis"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
 }
+
+/// `map room` in a small room, then `goto start` on the map it built:
+/// mapper, planner, follower and the localizer's tracking all run; the
+/// detector is started with the others.
+#[test]
+fn one_mission_runs_through_every_implementation_of_every_slot() {
+    let all = rover::modules::implementations();
+    for imp in &all {
+        let dir = small_room_workspace(&format!("every-{}", imp.name));
+        std::fs::create_dir_all(dir.join("robots")).unwrap();
+        std::fs::write(
+            dir.join("robots/nexus-2wd.yaml"),
+            format!(
+                "name: nexus-2wd\nmodules:\n  {}: {}\n",
+                imp.slot.name(),
+                imp.name
+            ),
+        )
+        .unwrap();
+        let out = dir.join("runs");
+        let r = rover_in(
+            &dir,
+            &[
+                "exec",
+                "missions/explore.mis",
+                "--sim",
+                "maps/room.world.yaml",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        let run = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.is_dir())
+            .unwrap();
+        let rep: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            rep["modules"][imp.slot.name()],
+            imp.name,
+            "report.json names the module"
+        );
+        if imp.name == "mobilenet" {
+            // Not built yet: it cannot start, and says so before anything moves.
+            assert_eq!(r.code, 1);
+            assert!(
+                rep["reason"].as_str().unwrap().contains("mobilenet"),
+                "{rep}"
+            );
+            assert_eq!(rep["distance_m"], 0.0);
+            continue;
+        }
+        assert_eq!(
+            r.code,
+            0,
+            "{} {}: {}\n{}",
+            imp.slot.name(),
+            imp.name,
+            r.stdout,
+            r.stderr
+        );
+        assert_eq!(rep["outcome"], "succeeded", "{rep}");
+        println!(
+            "{:<9} {:<16} {:>5.1} m, {:>5.1} s, max cross-track {:.3} m, {} closures",
+            imp.slot.name(),
+            imp.name,
+            rep["distance_m"].as_f64().unwrap(),
+            rep["sim_time_s"].as_f64().unwrap(),
+            rep["max_cross_track_error_m"].as_f64().unwrap(),
+            rep["mapped"][0]["loop_closures"]
+        );
+    }
+}

@@ -46,3 +46,40 @@ pub fn temp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir
 }
+
+/// A 5 m × 4 m room with one corner cut off and a pillar, as a world with
+/// no map bundle: `map room` has to build the map the mission then uses.
+pub fn small_room_workspace(name: &str) -> PathBuf {
+    use rover::map::{FREE, Map, OCCUPIED, OccupancyGrid};
+    let dir = temp_dir(name);
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    std::fs::create_dir_all(dir.join("missions")).unwrap();
+    let mut g = OccupancyGrid::filled(100, 80, 0.05, FREE);
+    let mut block = |x0: usize, y0: usize, x1: usize, y1: usize| {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                g.set(x, y, OCCUPIED);
+            }
+        }
+    };
+    block(0, 0, 100, 2);
+    block(0, 78, 100, 80);
+    block(0, 0, 2, 80);
+    block(98, 0, 100, 80);
+    block(70, 50, 100, 80);
+    block(30, 30, 38, 38);
+    Map::from_grid(g, "room.pgm")
+        .save(&dir.join("maps/room.yaml"))
+        .unwrap();
+    std::fs::write(
+        dir.join("maps/room.world.yaml"),
+        "layout: room.yaml\nseed: 3\nstart: { x_m: 1.0, y_m: 1.0, heading_deg: 0 }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("missions/explore.mis"),
+        "mission \"map a small room\" {\n  robot \"nexus-2wd\"\n  map room up to 6 m x 6 m save \"../maps/built.yaml\"\n  goto start\n}\n",
+    )
+    .unwrap();
+    dir
+}
