@@ -5,23 +5,6 @@ mod common;
 use common::*;
 use std::path::{Path, PathBuf};
 
-fn report(run_dir: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(run_dir.join("report.json")).expect("report.json");
-    serde_json::from_str(&text).expect("report is JSON")
-}
-
-/// The single run folder under `out`.
-fn run_dir(out: &Path) -> PathBuf {
-    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(dirs.len(), 1, "one run folder in {}", out.display());
-    dirs[0].clone()
-}
-
 fn exec(mission: &str, name: &str) -> (Run, serde_json::Value, PathBuf) {
     let out = temp_dir(name);
     let r = rover(&["exec", mission, "--out", out.to_str().unwrap()]);
@@ -304,20 +287,9 @@ fn hall_sweep_drives_the_lanes_over_the_whole_hall() {
 #[test]
 fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
     let dir = small_room_workspace("map-room");
-    let out = dir.join("runs");
-    let r = rover_in(
-        &dir,
-        &[
-            "exec",
-            "missions/explore.mis",
-            "--sim",
-            "maps/room.world.yaml",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
+    let (r, run) = explore_small_room(&dir);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
-    let rep = report(&run_dir(&out));
+    let rep = report(&run);
     assert_eq!(rep["outcome"], "succeeded", "{rep}");
     let room = &rep["mapped"][0];
     let a = &room["agreement"];

@@ -40,14 +40,8 @@ fn exec_in(dir: &Path) -> (Run, serde_json::Value, PathBuf) {
         dir,
         &["exec", "missions/m.mis", "--out", out.to_str().unwrap()],
     );
-    let run = std::fs::read_dir(&out)
-        .expect("a run folder")
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.is_dir())
-        .expect("a run folder");
-    let text = std::fs::read_to_string(run.join("report.json")).expect("report.json");
-    (r, serde_json::from_str(&text).expect("JSON"), run)
+    let run = run_dir(&out);
+    (r, report(&run), run)
 }
 
 #[test]
@@ -260,27 +254,8 @@ fn one_mission_runs_through_every_implementation_of_every_slot() {
             ),
         )
         .unwrap();
-        let out = dir.join("runs");
-        let r = rover_in(
-            &dir,
-            &[
-                "exec",
-                "missions/explore.mis",
-                "--sim",
-                "maps/room.world.yaml",
-                "--out",
-                out.to_str().unwrap(),
-            ],
-        );
-        let run = std::fs::read_dir(&out)
-            .unwrap()
-            .flatten()
-            .map(|e| e.path())
-            .find(|p| p.is_dir())
-            .unwrap();
-        let rep: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap())
-                .unwrap();
+        let (r, run) = explore_small_room(&dir);
+        let rep = report(&run);
         assert_eq!(
             rep["modules"][imp.slot.name()],
             imp.name,

@@ -190,6 +190,28 @@ pub struct FollowerCommand {
     pub cross_track_error_m: f64,
 }
 
+impl FollowerCommand {
+    /// The command for body velocity (v, ω), with the wheel speeds that give it.
+    pub fn new(
+        (v_mps, omega_rad_s): (f64, f64),
+        wheel_base_m: f64,
+        target_index: usize,
+        done: bool,
+        cross_track_error_m: f64,
+    ) -> FollowerCommand {
+        let (left_mps, right_mps) = wheel_speeds_mps(v_mps, omega_rad_s, wheel_base_m);
+        FollowerCommand {
+            left_mps,
+            right_mps,
+            v_mps,
+            omega_rad_s,
+            target_index,
+            done,
+            cross_track_error_m,
+        }
+    }
+}
+
 /// Follows a polyline of points (metres, world frame). Plain data in, wheel
 /// speeds out; it knows nothing of time except the dt it is given.
 #[derive(Debug, Clone)]
@@ -418,16 +440,13 @@ impl PathFollower {
     }
 
     fn command(&self, v_mps: f64, omega_rad_s: f64, cross_track: f64) -> FollowerCommand {
-        let (left_mps, right_mps) = wheel_speeds_mps(v_mps, omega_rad_s, self.params.wheel_base_m);
-        FollowerCommand {
-            left_mps,
-            right_mps,
-            v_mps,
-            omega_rad_s,
-            target_index: self.target_index(),
-            done: self.done,
-            cross_track_error_m: cross_track,
-        }
+        FollowerCommand::new(
+            (v_mps, omega_rad_s),
+            self.params.wheel_base_m,
+            self.target_index(),
+            self.done,
+            cross_track,
+        )
     }
 
     fn stop(&self, cross_track: f64) -> FollowerCommand {

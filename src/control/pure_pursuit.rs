@@ -19,7 +19,7 @@
 //!   that once the last point is behind the robot.
 
 use super::follower::{FollowerCommand, FollowerParams, cross_track_error_m};
-use super::kinematics::{wheel_speeds_mps, wrap_angle_rad};
+use super::kinematics::wrap_angle_rad;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PurePursuitParams {
@@ -222,17 +222,13 @@ impl PurePursuit {
     }
 
     fn command(&self, v_mps: f64, omega_rad_s: f64, xte: f64) -> FollowerCommand {
-        let (left_mps, right_mps) =
-            wheel_speeds_mps(v_mps, omega_rad_s, self.params.common.wheel_base_m);
-        FollowerCommand {
-            left_mps,
-            right_mps,
-            v_mps,
-            omega_rad_s,
-            target_index: self.target_index(),
-            done: self.done,
-            cross_track_error_m: xte,
-        }
+        FollowerCommand::new(
+            (v_mps, omega_rad_s),
+            self.params.common.wheel_base_m,
+            self.target_index(),
+            self.done,
+            xte,
+        )
     }
 }
 

@@ -187,15 +187,22 @@ pub struct Estimate {
 
 impl Estimate {
     pub fn sigma_xy_m(&self) -> f64 {
-        self.covariance[0][0]
-            .max(self.covariance[1][1])
-            .max(0.0)
-            .sqrt()
+        sigma_xy_m(&self.covariance)
     }
 
     pub fn sigma_theta_rad(&self) -> f64 {
-        self.covariance[2][2].max(0.0).sqrt()
+        sigma_theta_rad(&self.covariance)
     }
+}
+
+/// The larger of the x and y standard deviations of an (x, y, θ) covariance.
+pub fn sigma_xy_m(covariance: &[[f64; 3]; 3]) -> f64 {
+    covariance[0][0].max(covariance[1][1]).max(0.0).sqrt()
+}
+
+/// The heading's standard deviation of an (x, y, θ) covariance.
+pub fn sigma_theta_rad(covariance: &[[f64; 3]; 3]) -> f64 {
+    covariance[2][2].max(0.0).sqrt()
 }
 
 /// Cells a random particle may land in: free, with clearance.

@@ -43,14 +43,11 @@ pub struct Fix {
 
 impl Fix {
     pub fn sigma_xy_m(&self) -> f64 {
-        self.covariance[0][0]
-            .max(self.covariance[1][1])
-            .max(0.0)
-            .sqrt()
+        crate::localize::particle_filter::sigma_xy_m(&self.covariance)
     }
 
     pub fn sigma_theta_rad(&self) -> f64 {
-        self.covariance[2][2].max(0.0).sqrt()
+        crate::localize::particle_filter::sigma_theta_rad(&self.covariance)
     }
 }
 

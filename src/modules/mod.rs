@@ -99,6 +99,18 @@ macro_rules! kinds {
             pub fn from_name(name: &str) -> Option<$kind> {
                 match name { $($name => Some($kind::$variant),)+ _ => None }
             }
+
+            pub fn implementations() -> Vec<Implementation> {
+                $kind::ALL
+                    .iter()
+                    .map(|&k| Implementation {
+                        slot: $slot,
+                        name: k.name(),
+                        summary: k.summary(),
+                        default: k == $kind::default(),
+                    })
+                    .collect()
+            }
         }
 
         impl Serialize for $kind {
@@ -154,52 +166,14 @@ kinds!(
 
 /// Every implementation of every slot, in slot order, defaults first.
 pub fn implementations() -> Vec<Implementation> {
-    fn of<K: Copy + PartialEq + Default>(
-        slot: Slot,
-        all: &[K],
-        name: fn(K) -> &'static str,
-        summary: fn(K) -> &'static str,
-    ) -> Vec<Implementation> {
-        all.iter()
-            .map(|&k| Implementation {
-                slot,
-                name: name(k),
-                summary: summary(k),
-                default: k == K::default(),
-            })
-            .collect()
-    }
-    let mut v = of(
-        PlannerKind::SLOT,
-        PlannerKind::ALL,
-        PlannerKind::name,
-        PlannerKind::summary,
-    );
-    v.extend(of(
-        FollowerKind::SLOT,
-        FollowerKind::ALL,
-        FollowerKind::name,
-        FollowerKind::summary,
-    ));
-    v.extend(of(
-        LocalizerKind::SLOT,
-        LocalizerKind::ALL,
-        LocalizerKind::name,
-        LocalizerKind::summary,
-    ));
-    v.extend(of(
-        MapperKind::SLOT,
-        MapperKind::ALL,
-        MapperKind::name,
-        MapperKind::summary,
-    ));
-    v.extend(of(
-        DetectorKind::SLOT,
-        DetectorKind::ALL,
-        DetectorKind::name,
-        DetectorKind::summary,
-    ));
-    v
+    [
+        PlannerKind::implementations(),
+        FollowerKind::implementations(),
+        LocalizerKind::implementations(),
+        MapperKind::implementations(),
+        DetectorKind::implementations(),
+    ]
+    .concat()
 }
 
 /// The module chosen for each slot.

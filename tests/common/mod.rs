@@ -39,6 +39,23 @@ pub fn rover_in(dir: &Path, args: &[&str]) -> Run {
     }
 }
 
+pub fn report(run_dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(run_dir.join("report.json")).expect("report.json");
+    serde_json::from_str(&text).expect("report is JSON")
+}
+
+/// The single run folder under `out`.
+pub fn run_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(dirs.len(), 1, "one run folder in {}", out.display());
+    dirs[0].clone()
+}
+
 /// A fresh, empty folder under the system temp dir.
 pub fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rover-test-{name}-{}", std::process::id()));
@@ -82,4 +99,21 @@ pub fn small_room_workspace(name: &str) -> PathBuf {
     )
     .unwrap();
     dir
+}
+
+/// Run the small room's `map room` mission on its world; the run and its folder.
+pub fn explore_small_room(dir: &Path) -> (Run, PathBuf) {
+    let out = dir.join("runs");
+    let r = rover_in(
+        dir,
+        &[
+            "exec",
+            "missions/explore.mis",
+            "--sim",
+            "maps/room.world.yaml",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    (r, run_dir(&out))
 }
