@@ -47,6 +47,7 @@ def main():
     ap.add_argument("--seeds", default="1,2,3,4,7")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
+    rover = str(pathlib.Path(args.rover).resolve())
     profile = (ROOT / "robots/nexus-2wd.yaml").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         ws = pathlib.Path(tmp)
@@ -61,7 +62,7 @@ def main():
                 (ws / "robots/nexus-2wd.yaml").write_text(
                     f"{profile}modules:\n  {slot}: {kind}\n"
                 )
-                reps = [run(args.rover, ws, mission, s) for s in seeds]
+                reps = [run(rover, ws, mission, s) for s in seeds]
                 ok = sum(r["outcome"] == "succeeded" for r in reps)
                 xte = [r["max_cross_track_error_m"] for r in reps]
                 pose = [r["max_position_error_m"] or 0.0 for r in reps]
