@@ -42,6 +42,8 @@ camera:
   behind_bumper_m: 0.055
   floor_visible_from_m: 0.45
   detection_range_m: 4.0
+  sensor_hsv: { low: [100, 120, 50], high: [130, 255, 255] }   # rover's: OpenCV HSV, H 0..180
+  min_blob_area_px: 30             # rover's: smaller blue specks are noise
 control:
   lqr_q_diag: [0.5, 0.5, 1.0]
   lqr_q_diag_sim: [0.3, 0.3, 1.0]

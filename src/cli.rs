@@ -140,10 +140,46 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Find the sensor blue in an image (stage one of the sensor detector).
+    Vision {
+        #[command(subcommand)]
+        command: VisionCommand,
+    },
     /// Inspect map bundles.
     Map {
         #[command(subcommand)]
         command: MapCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum VisionCommand {
+    /// Write the mask of the sensor blue (OpenCV HSV thresholds from the profile).
+    Segment {
+        image: PathBuf,
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+        /// A robot profile (YAML); default: the seed robot.
+        #[arg(long, value_name = "PROFILE")]
+        robot: Option<PathBuf>,
+    },
+    /// Render what the simulated camera sees from a pose in a world.
+    Frame {
+        /// The simulated world (NAME.world.yaml).
+        world: PathBuf,
+        #[arg(long, value_name = "X,Y,DEG", value_parser = crate::cmd::vision::parse_pose, allow_hyphen_values = true)]
+        pose: (f64, f64, f64),
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+    },
+    /// List the blue regions of sensor size (the neural stage is not available yet).
+    Detect {
+        image: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// A robot profile (YAML); default: the seed robot.
+        #[arg(long, value_name = "PROFILE")]
+        robot: Option<PathBuf>,
     },
 }
 
@@ -227,6 +263,15 @@ pub fn main() -> ExitCode {
             command: MapCommand::Info { map, json },
         } => crate::cmd::map_info::run(&map, json),
         Command::Modules { json } => crate::cmd::modules::run(json),
+        Command::Vision {
+            command: VisionCommand::Segment { image, png, robot },
+        } => crate::cmd::vision::segment_cmd(&image, &png, robot.as_deref()),
+        Command::Vision {
+            command: VisionCommand::Frame { world, pose, png },
+        } => crate::cmd::vision::frame_cmd(&world, pose, &png),
+        Command::Vision {
+            command: VisionCommand::Detect { image, json, robot },
+        } => crate::cmd::vision::detect_cmd(&image, json, robot.as_deref()),
         Command::Bench { missions } => crate::cmd::bench::run(&missions),
         Command::Plan {
             scen: Some(scen),

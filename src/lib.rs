@@ -26,5 +26,6 @@ pub mod sim;
 pub mod slam;
 pub mod source;
 pub mod units;
+pub mod vision;
 pub mod world;
 pub mod yaml;

@@ -139,6 +139,15 @@ pub struct CameraProfile {
     pub floor_visible_from_m: f64,
     /// The seed's detection requirement: sensors up to 4 m away.
     pub detection_range_m: f64,
+    /// The sensor blue in OpenCV's 8-bit HSV (H 0..180). The seed tuned
+    /// its range in OpenCV but does not give it; rover's choice: the
+    /// common "blue" band round the sensors' hue 112, any brightness the
+    /// camera's exposure leaves.
+    pub sensor_hsv: crate::vision::HsvRange,
+    /// Blue regions smaller than this are noise, not a sensor (the seed
+    /// drops small contours; rover's value: a 6 cm sensor at 4 m is about
+    /// 8 × 8 px at 640 px over 90°).
+    pub min_blob_area_px: f64,
 }
 
 /// LQR path follower (DESIGN.md §3.2, thesis §5).
@@ -229,6 +238,11 @@ impl Default for CameraProfile {
             behind_bumper_m: 0.055,
             floor_visible_from_m: 0.45,
             detection_range_m: 4.0,
+            sensor_hsv: crate::vision::HsvRange {
+                low: [100, 120, 50],
+                high: [130, 255, 255],
+            },
+            min_blob_area_px: 30.0,
         }
     }
 }
@@ -293,6 +307,22 @@ impl RobotProfile {
             }
         }
         self.modules.resolve(path)?;
+        let hsv = &self.camera.sensor_hsv;
+        if (0..3).any(|c| hsv.low[c] > hsv.high[c]) || hsv.high[0] > 180 {
+            return Err(Diagnostic::file_error(
+                path,
+                format!(
+                    "`camera.sensor_hsv` must have low <= high in each channel and H at most 180, not {:?} .. {:?}",
+                    hsv.low, hsv.high
+                ),
+            ));
+        }
+        if !(self.camera.min_blob_area_px.is_finite() && self.camera.min_blob_area_px >= 0.0) {
+            return Err(Diagnostic::file_error(
+                path,
+                "`camera.min_blob_area_px` must be a number of at least 0",
+            ));
+        }
         if self.encoder_ticks_per_wheel_rev == 0 {
             return Err(Diagnostic::file_error(
                 path,

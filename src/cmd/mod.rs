@@ -14,3 +14,4 @@ pub mod plan;
 pub mod scen;
 pub mod skeleton;
 pub mod slam;
+pub mod vision;

@@ -441,8 +441,9 @@ fn start_modules(
     mission_file: &std::path::Path,
 ) -> Result<Modules, String> {
     let workspace = crate::mission::workspace::Workspace::for_mission(mission_file);
-    let detector = crate::modules::detector::new_detector(set.detector, &workspace.root)
-        .map_err(|e| format!("cannot start detector `{}`: {e}", set.detector.name()))?;
+    let detector =
+        crate::modules::detector::new_detector(set.detector, &profile.camera, &workspace.root)
+            .map_err(|e| format!("cannot start detector `{}`: {e}", set.detector.name()))?;
     Ok(Modules {
         set,
         planner: crate::modules::planner::new_planner(set.planner),

@@ -1,0 +1,11 @@
+//! Vision: finding the blue BLE sensors in camera frames. Data in, data
+//! out: no I/O, no missions.
+//!
+//! Built so far: stage one of the seed's pipeline ([`hsv`]: HSV
+//! segmentation and contours), also the `hsv` detector module. Not built
+//! yet (the vision issue): the neural second stage, the free-floor
+//! obstacle pipeline, and detections placed on the map.
+
+pub mod hsv;
+
+pub use hsv::{Blob, HsvRange, blobs, rgb_to_hsv, segment};

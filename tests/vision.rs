@@ -1,0 +1,192 @@
+//! Vision stage one against OpenCV: the sensor-blue mask equals
+//! `cv2.inRange` on `COLOR_RGB2HSV` pixel for pixel, and the outer contours
+//! equal `cv2.findContours(RETR_EXTERNAL, CHAIN_APPROX_NONE)` within one
+//! pixel, on simulator frames and on real photographs. The references are
+//! made by `scripts/vision_reference.py`; the images' sources are in
+//! `tests/fixtures/vision/SOURCES.md`.
+
+mod common;
+use common::*;
+use rover::vision::{blobs, segment};
+
+const IMAGES: [&str; 4] = ["plant-pump-1", "plant-blue-bin", "astronaut", "coffee"];
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    root().join("tests/fixtures/vision").join(name)
+}
+
+fn rgb(name: &str) -> image::RgbImage {
+    image::open(fixture(&format!("{name}.png")))
+        .expect("fixture image")
+        .to_rgb8()
+}
+
+#[test]
+fn mask_equals_opencv_in_range() {
+    let range = rover::profile::RobotProfile::default().camera.sensor_hsv;
+    for name in IMAGES {
+        let mask = segment(&rgb(name), &range);
+        let reference = image::open(fixture(&format!("{name}.mask-opencv.png")))
+            .unwrap()
+            .to_luma8();
+        assert_eq!(mask.dimensions(), reference.dimensions(), "{name}");
+        let differ = mask
+            .pixels()
+            .zip(reference.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        let on = mask.pixels().filter(|p| p.0[0] > 0).count();
+        println!("{name}: {on} mask pixels, {differ} differ from OpenCV");
+        assert_eq!(differ, 0, "{name}");
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct CvContour {
+    box_px: [u32; 4],
+    area_px: f64,
+    points: Vec<(u32, u32)>,
+}
+
+/// Every point of `a` lies within one pixel (either axis) of a point of `b`.
+fn within_one_px(a: &[(u32, u32)], b: &[(u32, u32)]) -> bool {
+    a.iter().all(|p| {
+        b.iter()
+            .any(|q| p.0.abs_diff(q.0) <= 1 && p.1.abs_diff(q.1) <= 1)
+    })
+}
+
+#[test]
+fn contours_equal_opencv_find_contours_within_one_pixel() {
+    let range = rover::profile::RobotProfile::default().camera.sensor_hsv;
+    for name in IMAGES {
+        let mask = segment(&rgb(name), &range);
+        let mut ours = blobs(&mask, 0.0);
+        let text =
+            std::fs::read_to_string(fixture(&format!("{name}.contours-opencv.json"))).unwrap();
+        let mut theirs: Vec<CvContour> = serde_json::from_str(&text).unwrap();
+        assert_eq!(ours.len(), theirs.len(), "{name}: number of outer contours");
+        let key = |b: &[u32; 4]| (b[1], b[0], b[2], b[3]);
+        ours.sort_by_key(|b| key(&b.box_px));
+        theirs.sort_by_key(|c| key(&c.box_px));
+        let mut worst_area = 0.0f64;
+        for (o, t) in ours.iter().zip(&theirs) {
+            for k in 0..4 {
+                assert!(
+                    o.box_px[k].abs_diff(t.box_px[k]) <= 1,
+                    "{name}: box {:?} vs OpenCV {:?}",
+                    o.box_px,
+                    t.box_px
+                );
+            }
+            assert!(
+                within_one_px(&o.contour, &t.points) && within_one_px(&t.points, &o.contour),
+                "{name}: contour at {:?} differs by more than a pixel",
+                o.box_px
+            );
+            worst_area = worst_area.max((o.area_px - t.area_px).abs());
+        }
+        println!(
+            "{name}: {} outer contours agree within 1 px; largest area difference {worst_area} px²",
+            ours.len()
+        );
+    }
+}
+
+#[test]
+fn detect_finds_the_sensor_and_the_bin_alike_and_nothing_in_the_coffee() {
+    let r = rover(&[
+        "vision",
+        "detect",
+        "--json",
+        fixture("plant-pump-1.png").to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let boxes: Vec<_> = v["regions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["box_px"].clone())
+        .collect();
+    // pump-1 straight ahead, and the blue bin at the left edge: stage one
+    // cannot tell them apart (the neural stage is the vision issue).
+    assert_eq!(boxes.len(), 2, "{boxes:?}");
+    assert!(
+        boxes.contains(&serde_json::json!([310, 144, 20, 23])),
+        "{boxes:?}"
+    );
+    let r = rover(&["vision", "detect", fixture("coffee.png").to_str().unwrap()]);
+    assert_eq!(r.code, 0);
+    assert!(r.stdout.contains(": 0 blue regions"), "{}", r.stdout);
+}
+
+#[test]
+fn frame_renders_what_the_camera_sees_and_segment_writes_the_mask() {
+    let dir = temp_dir("vision-frame");
+    let frame = dir.join("f.png");
+    let r = rover(&[
+        "vision",
+        "frame",
+        "maps/plant.world.yaml",
+        "--pose",
+        "6.5,1.42,0",
+        "--png",
+        frame.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // Deterministic: the same frame as the fixture.
+    assert_eq!(
+        image::open(&frame).unwrap().to_rgb8(),
+        rgb("plant-pump-1"),
+        "the renderer changed: rerun scripts/vision_reference.py after `rover vision frame`"
+    );
+    let mask = dir.join("m.png");
+    let r = rover(&[
+        "vision",
+        "segment",
+        frame.to_str().unwrap(),
+        "--png",
+        mask.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("4910 of 307200 pixels"), "{}", r.stdout);
+}
+
+#[test]
+fn bad_images_are_clear_errors() {
+    let dir = temp_dir("vision-bad");
+    let empty = dir.join("empty.png");
+    std::fs::write(&empty, b"").unwrap();
+    let truncated = dir.join("truncated.png");
+    let bytes = std::fs::read(fixture("plant-pump-1.png")).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 3]).unwrap();
+    let text = dir.join("text.png");
+    std::fs::write(&text, b"not an image at all").unwrap();
+    for (file, code) in [
+        (dir.join("missing.png"), 2),
+        (empty, 1),
+        (truncated, 1),
+        (text, 1),
+    ] {
+        let r = rover(&["vision", "detect", file.to_str().unwrap()]);
+        assert_eq!(r.code, code, "{}: {}", file.display(), r.stderr);
+        assert!(
+            r.stderr
+                .contains(file.file_name().unwrap().to_str().unwrap()),
+            "{}",
+            r.stderr
+        );
+        assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    }
+    let r = rover(&[
+        "vision",
+        "frame",
+        "maps/plant.world.yaml",
+        "--pose",
+        "1,2",
+        "--png",
+        "x.png",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
