@@ -7,7 +7,7 @@
 //! thresholds tuned in OpenCV, as the seed's were, carry over unchanged.
 //! Contours are imageproc's (Suzuki–Abe, as `findContours`).
 
-use image::{GrayImage, Luma, RgbImage};
+use image::{GrayImage, RgbImage};
 use imageproc::contours::{BorderType, find_contours};
 
 /// HSV thresholds, inclusive, in OpenCV's 8-bit ranges (H 0..180, S and V 0..255).
@@ -54,31 +54,67 @@ fn tables() -> &'static Tables {
 
 /// One pixel, RGB → HSV, exactly as OpenCV's `RGB2HSV_b`.
 pub fn rgb_to_hsv(rgb: [u8; 3]) -> [u8; 3] {
-    let t = tables();
+    hsv_with(tables(), rgb)
+}
+
+#[inline]
+fn hsv_with(t: &Tables, rgb: [u8; 3]) -> [u8; 3] {
+    let (v8, min8) = (
+        rgb[0].max(rgb[1]).max(rgb[2]),
+        rgb[0].min(rgb[1]).min(rgb[2]),
+    );
+    let s = saturation(t, v8, min8);
+    [hue(t, rgb, v8, min8), s, v8]
+}
+
+/// S of OpenCV's `RGB2HSV_b`; u8 indices keep the table lookups unchecked.
+#[inline]
+fn saturation(t: &Tables, v: u8, vmin: u8) -> u8 {
+    let diff = i32::from(v - vmin);
+    ((diff * t.sdiv[usize::from(v)] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT) as u8
+}
+
+/// H (0..180) of OpenCV's `RGB2HSV_b`.
+#[inline]
+fn hue(t: &Tables, rgb: [u8; 3], v8: u8, min8: u8) -> u8 {
     let (r, g, b) = (i32::from(rgb[0]), i32::from(rgb[1]), i32::from(rgb[2]));
-    let v = r.max(g).max(b);
-    let vmin = r.min(g).min(b);
-    let diff = v - vmin;
+    let (v, diff) = (i32::from(v8), i32::from(v8 - min8));
     let vr = if v == r { -1 } else { 0 };
     let vg = if v == g { -1 } else { 0 };
-    let s = (diff * t.sdiv[v as usize] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT;
     let mut h = (vr & (g - b)) + (!vr & ((vg & (b - r + 2 * diff)) + (!vg & (r - g + 4 * diff))));
-    h = (h * t.hdiv[diff as usize] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT;
+    h = (h * t.hdiv[usize::from(v8 - min8)] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT;
     if h < 0 {
         h += 180;
     }
-    [h as u8, s as u8, v as u8]
+    h as u8
 }
 
-/// The mask (255 inside the range, 0 outside) of an RGB image.
+/// The mask (255 inside the range, 0 outside) of an RGB image: on the raw
+/// buffers, with the tables fetched once, and the hue computed only for
+/// pixels whose V and S pass (grey walls and floor fail on S).
 pub fn segment(image: &RgbImage, range: &HsvRange) -> GrayImage {
-    let mut mask = GrayImage::new(image.width(), image.height());
-    for (m, p) in mask.pixels_mut().zip(image.pixels()) {
-        let hsv = rgb_to_hsv(p.0);
-        let inside = (0..3).all(|c| range.low[c] <= hsv[c] && hsv[c] <= range.high[c]);
-        *m = Luma([if inside { 255 } else { 0 }]);
+    let t = tables();
+    let (lo, hi) = (range.low, range.high);
+    let mut out = vec![0u8; (image.width() * image.height()) as usize];
+    for (m, p) in out.iter_mut().zip(image.as_raw().chunks_exact(3)) {
+        let rgb = [p[0], p[1], p[2]];
+        let (v, vmin) = (
+            rgb[0].max(rgb[1]).max(rgb[2]),
+            rgb[0].min(rgb[1]).min(rgb[2]),
+        );
+        if v < lo[2] || v > hi[2] {
+            continue;
+        }
+        let s = saturation(t, v, vmin);
+        if s < lo[1] || s > hi[1] {
+            continue;
+        }
+        let h = hue(t, rgb, v, vmin);
+        if lo[0] <= h && h <= hi[0] {
+            *m = 255;
+        }
     }
-    mask
+    GrayImage::from_raw(image.width(), image.height(), out).unwrap_or_default()
 }
 
 /// The outer contours of a mask with at least `min_area_px` inside, largest first.

@@ -1,0 +1,39 @@
+//! Vision stage one per 640×480 frame, one core: HSV segmentation, the
+//! outer contours, and both, on the simulator's frame in front of `pump-1`
+//! and on scikit-image's astronaut photograph (512×512, 106 blue regions).
+//! `scripts/bench_vision_opencv.py` times OpenCV on the same images;
+//! `scripts/bench_vision.sh` runs both in one go.
+//!
+//! Run: `cargo bench --bench vision`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use rover::vision::{blobs, segment};
+use std::hint::black_box;
+
+const IMAGES: [&str; 2] = ["plant-pump-1", "astronaut"];
+
+fn bench(c: &mut Criterion) {
+    let range = rover::profile::RobotProfile::default().camera.sensor_hsv;
+    let mut group = c.benchmark_group("vision");
+    for name in IMAGES {
+        let path = format!(
+            "{}/tests/fixtures/vision/{name}.png",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::open(&path).expect("fixture image").to_rgb8();
+        let mask = segment(&img, &range);
+        group.bench_function(BenchmarkId::new("segment", name), |b| {
+            b.iter(|| segment(black_box(&img), &range))
+        });
+        group.bench_function(BenchmarkId::new("contours", name), |b| {
+            b.iter(|| blobs(black_box(&mask), 30.0))
+        });
+        group.bench_function(BenchmarkId::new("segment+contours", name), |b| {
+            b.iter(|| blobs(&segment(black_box(&img), &range), 30.0))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
