@@ -58,29 +58,36 @@ fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
     }
 }
 
+/// Encode as PNG and write atomically; errors are reported here.
+fn write_png(img: &image::DynamicImage, path: &Path) -> Result<(), Outcome> {
+    let mut bytes = Vec::new();
+    if let Err(e) = img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    ) {
+        eprintln!("error: cannot encode {}: {e}", path.display());
+        return Err(Outcome::IoError);
+    }
+    write_atomically(path, &bytes).map_err(|e| {
+        eprintln!("error: cannot write {}: {e}", path.display());
+        Outcome::IoError
+    })
+}
+
 pub fn segment_cmd(image: &Path, png: &Path, robot: Option<&Path>) -> Outcome {
     let (profile, img) = match (load_profile(robot), load_image(image)) {
         (Ok(p), Ok(i)) => (p, i),
         (Err(o), _) | (_, Err(o)) => return o,
     };
     let mask = segment(&img, &profile.camera.sensor_hsv);
-    let mut bytes = Vec::new();
-    if let Err(e) = mask.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    ) {
-        eprintln!("error: cannot encode the mask: {e}");
-        return Outcome::IoError;
+    let (on, all) = (mask.pixels().filter(|p| p.0[0] > 0).count(), mask.len());
+    if let Err(o) = write_png(&image::DynamicImage::ImageLuma8(mask), png) {
+        return o;
     }
-    if let Err(e) = write_atomically(png, &bytes) {
-        eprintln!("error: cannot write {}: {e}", png.display());
-        return Outcome::IoError;
-    }
-    let on = mask.pixels().filter(|p| p.0[0] > 0).count();
     println!(
         "{}: {on} of {} pixels in the sensor blue (H {}..{}, S {}..{}, V {}..{}); mask written to {}",
         image.display(),
-        mask.len(),
+        all,
         profile.camera.sensor_hsv.low[0],
         profile.camera.sensor_hsv.high[0],
         profile.camera.sensor_hsv.low[1],
@@ -178,23 +185,15 @@ pub fn frame_cmd(world_file: &Path, pose: (f64, f64, f64), png: &Path) -> Outcom
         eprintln!("error: the simulated frame has the wrong size");
         return Outcome::IoError;
     };
-    let mut bytes = Vec::new();
-    if let Err(e) = img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    ) {
-        eprintln!("error: cannot encode the frame: {e}");
-        return Outcome::IoError;
-    }
-    if let Err(e) = write_atomically(png, &bytes) {
-        eprintln!("error: cannot write {}: {e}", png.display());
-        return Outcome::IoError;
+    let (width, height) = img.dimensions();
+    if let Err(o) = write_png(&image::DynamicImage::ImageRgb8(img), png) {
+        return o;
     }
     println!(
         "{}: {} x {} frame from ({}, {}, {}°) written to {}",
         world_file.display(),
-        img.width(),
-        img.height(),
+        width,
+        height,
         pose.0,
         pose.1,
         pose.2,
