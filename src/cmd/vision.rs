@@ -202,17 +202,16 @@ pub fn frame_cmd(world_file: &Path, pose: (f64, f64, f64), png: &Path) -> Outcom
     Outcome::Ok
 }
 
-/// `X,Y,DEG`.
+/// `X,Y,DEG`: a point as `rover plan --from` takes it, and a heading in degrees.
 pub fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("`{s}` is not a pose X,Y,DEG (metres, metres, degrees)"))?;
-    match v[..] {
-        [x, y, d] if v.iter().all(|c| c.is_finite()) => Ok((x, y, d)),
-        _ => Err(format!(
-            "`{s}` is not a pose X,Y,DEG (metres, metres, degrees)"
-        )),
-    }
+    let bad = || format!("`{s}` is not a pose X,Y,DEG (metres, metres, degrees)");
+    let (point, deg) = s.rsplit_once(',').ok_or_else(bad)?;
+    let (x, y) = crate::cmd::plan::parse_point(point).map_err(|_| bad())?;
+    let deg: f64 = deg
+        .trim()
+        .parse()
+        .ok()
+        .filter(|d: &f64| d.is_finite())
+        .ok_or_else(bad)?;
+    Ok((x, y, deg))
 }
