@@ -13,7 +13,7 @@
 use super::DetectorKind;
 use crate::profile::CameraProfile;
 use crate::robot::CameraFrame;
-use crate::vision::{HsvRange, blobs, segment};
+use crate::vision::{HsvRange, blobs, segment_rgb};
 use std::path::{Path, PathBuf};
 
 /// Where the `mobilenet` detector's model lives, from the workspace root.
@@ -75,12 +75,12 @@ pub struct HsvDetector {
 
 impl Detector for HsvDetector {
     fn detect(&mut self, frame: &CameraFrame) -> Vec<Detection> {
-        let Some(image) =
-            image::RgbImage::from_raw(frame.width as u32, frame.height as u32, frame.rgb.clone())
-        else {
-            return Vec::new();
-        };
-        let mask = segment(&image, &self.range);
+        let mask = segment_rgb(
+            frame.width as u32,
+            frame.height as u32,
+            &frame.rgb,
+            &self.range,
+        );
         let focal_px = (frame.width as f64 / 2.0) / (self.field_of_view_rad / 2.0).tan();
         blobs(&mask, self.min_area_px)
             .into_iter()

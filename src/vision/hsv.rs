@@ -93,10 +93,21 @@ fn hue(t: &Tables, rgb: [u8; 3], v8: u8, min8: u8) -> u8 {
 /// buffers, with the tables fetched once, and the hue computed only for
 /// pixels whose V and S pass (grey walls and floor fail on S).
 pub fn segment(image: &RgbImage, range: &HsvRange) -> GrayImage {
+    segment_rgb(image.width(), image.height(), image.as_raw(), range)
+}
+
+/// [`segment`] on a row-major RGB buffer of `width` × `height` pixels
+/// (a camera frame as it comes, without copying it into an image); a
+/// buffer of the wrong size gives an empty mask.
+pub fn segment_rgb(width: u32, height: u32, rgb: &[u8], range: &HsvRange) -> GrayImage {
     let t = tables();
     let (lo, hi) = (range.low, range.high);
-    let mut out = vec![0u8; (image.width() * image.height()) as usize];
-    for (m, p) in out.iter_mut().zip(image.as_raw().chunks_exact(3)) {
+    let pixels = width as usize * height as usize;
+    if rgb.len() != 3 * pixels {
+        return GrayImage::default();
+    }
+    let mut out = vec![0u8; pixels];
+    for (m, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
         let rgb = [p[0], p[1], p[2]];
         let (v, vmin) = (
             rgb[0].max(rgb[1]).max(rgb[2]),
@@ -114,7 +125,7 @@ pub fn segment(image: &RgbImage, range: &HsvRange) -> GrayImage {
             *m = 255;
         }
     }
-    GrayImage::from_raw(image.width(), image.height(), out).unwrap_or_default()
+    GrayImage::from_raw(width, height, out).unwrap_or_default()
 }
 
 /// The outer contours of a mask with at least `min_area_px` inside, largest first.

@@ -8,4 +8,4 @@
 
 pub mod hsv;
 
-pub use hsv::{Blob, HsvRange, blobs, rgb_to_hsv, segment};
+pub use hsv::{Blob, HsvRange, blobs, rgb_to_hsv, segment, segment_rgb};
