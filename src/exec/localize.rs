@@ -52,7 +52,12 @@ impl<'a> Action<Ctx<'a>> for Localize {
             y_m: n.pose.y_m,
             heading_rad: n.pose.heading_rad,
         });
-        if let Err(e) = ctx.nav.modules.localizer.start_global(hint) {
+        let nav = &mut ctx.nav;
+        if let Err(e) = nav
+            .modules
+            .localizer
+            .start_global(&nav.bundle.map.grid, hint)
+        {
             return self.fail(ctx, format!("localize: {e}"));
         }
         self.started = true;

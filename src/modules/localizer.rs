@@ -64,8 +64,8 @@ pub enum GlobalStep {
 }
 
 pub trait Localizer {
-    /// Begin `localize`; refuses (with the reason) what it cannot do.
-    fn start_global(&mut self, near: Option<Hint>) -> Result<(), String>;
+    /// Begin `localize` on `grid`; refuses (with the reason) what it cannot do.
+    fn start_global(&mut self, grid: &OccupancyGrid, near: Option<Hint>) -> Result<(), String>;
     /// One tick of `localize`: the odometry pose, the newest scan if one came.
     fn global_step(&mut self, odom: Pose2, scan: Option<&LaserScan>, now_s: f64) -> GlobalStep;
     /// Between `localize`s: the pose this scan puts the robot at, starting
@@ -83,7 +83,6 @@ pub fn new_localizer(
     let tracker = Tracker::new(grid, &profile.lidar);
     match kind {
         LocalizerKind::ParticleFilter => Box::new(ParticleFilterLocalizer {
-            grid: grid.clone(),
             profile: profile.clone(),
             tracker,
             global: None,
@@ -137,18 +136,17 @@ pub fn scan_points(scan: &LaserScan, lidar: &LidarProfile) -> Vec<(f64, f64)> {
 }
 
 struct ParticleFilterLocalizer {
-    grid: OccupancyGrid,
     profile: RobotProfile,
     tracker: Tracker,
     global: Option<Box<GlobalLocalization>>,
 }
 
 impl Localizer for ParticleFilterLocalizer {
-    fn start_global(&mut self, _near: Option<Hint>) -> Result<(), String> {
+    fn start_global(&mut self, grid: &OccupancyGrid, _near: Option<Hint>) -> Result<(), String> {
         // `near` is not a prior: the filter searches the whole map, and
         // the action reports how far from the place it found the robot.
         self.global = Some(Box::new(GlobalLocalization::new(
-            &self.grid,
+            grid,
             &self.profile,
             LocalizeParams::default(),
             FILTER_SEED,
@@ -181,7 +179,6 @@ impl Localizer for ParticleFilterLocalizer {
     }
 
     fn set_map(&mut self, grid: &OccupancyGrid) {
-        self.grid = grid.clone();
         self.tracker = Tracker::new(grid, &self.tracker.lidar);
         self.global = None;
     }
@@ -248,7 +245,7 @@ impl ScanMatchLocalizer {
 }
 
 impl Localizer for ScanMatchLocalizer {
-    fn start_global(&mut self, near: Option<Hint>) -> Result<(), String> {
+    fn start_global(&mut self, _grid: &OccupancyGrid, near: Option<Hint>) -> Result<(), String> {
         let Some(hint) = near else {
             return Err(
                 "the `scan-match` localizer only tracks: it needs `localize near PLACE` to start from"
