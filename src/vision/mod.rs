@@ -6,6 +6,8 @@
 //! yet (the vision issue): the neural second stage, the free-floor
 //! obstacle pipeline, and detections placed on the map.
 
+pub mod crop;
 pub mod hsv;
 
+pub use crop::{CROP_PX, crop_rgb, crop_window, to_tensor};
 pub use hsv::{Blob, HsvRange, blobs, rgb_to_hsv, segment, segment_rgb};
