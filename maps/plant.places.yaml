@@ -43,3 +43,6 @@ zones:
 keepout:
   # The floor in front of the electrical panel must stay clear.
   electrical-panel: { polygon_m: [[0, 4.6], [1.2, 4.6], [1.2, 6], [0, 6]] }
+inventory:
+  # Installed in the hall, but nobody wrote down where: the camera finds it.
+  - { ble_address: "C4:7C:8D:6A:12:05", id: pump-2, zone: hall, description: "second feed pump (new)" }

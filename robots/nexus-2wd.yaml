@@ -44,6 +44,7 @@ camera:
   detection_range_m: 4.0
   sensor_hsv: { low: [100, 120, 50], high: [130, 255, 255] }   # rover's: OpenCV HSV, H 0..180
   min_blob_area_px: 30             # rover's: smaller blue specks are noise
+  detect_rate_hz: 5                # rover's: frames a looking step runs the detector on
 control:
   lqr_q_diag: [0.5, 0.5, 1.0]
   lqr_q_diag_sim: [0.3, 0.3, 1.0]
@@ -52,3 +53,5 @@ control:
   max_cross_track_error_m: 0.2
 ble:
   range_m: 5.0
+# modules: the defaults (see `rover modules`); the camera's detector is
+# `hsv`, the seed's first stage alone, which passes blue distractors too.

@@ -6,6 +6,9 @@
 //!   dock: { x_m: 0.6, y_m: 0.8, heading_deg: 180 }
 //! sensors:
 //!   - { id: pump-1, ble_address: "C4:7C:8D:6A:12:01", x_m: 7.95, y_m: 1.4, z_m: 0.6 }
+//! inventory:
+//!   # Installed somewhere in the hall: the camera must find it.
+//!   - { ble_address: "C4:7C:8D:6A:12:05", id: pump-2, zone: hall }
 //! zones:
 //!   hall: { polygon_m: [[0, 0], [10, 0], [10, 6], [0, 6]] }
 //! keepout:
@@ -22,6 +25,9 @@ use std::path::{Path, PathBuf};
 pub struct Places {
     pub places: BTreeMap<String, Pose>,
     pub sensors: Vec<KnownSensor>,
+    /// Sensors known by their BLE address only (the plant's inventory):
+    /// a sensor the camera detects is paired with one of these at its standoff.
+    pub inventory: Vec<ListedSensor>,
     pub zones: BTreeMap<String, Zone>,
     pub keepout: BTreeMap<String, Zone>,
 }
@@ -45,6 +51,23 @@ pub struct KnownSensor {
     /// Mounting height; the camera needs it, the planner does not.
     #[serde(default)]
     pub z_m: f64,
+    #[serde(default)]
+    pub description: String,
+}
+
+/// A sensor of the inventory: an address, and where it is only roughly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ListedSensor {
+    pub ble_address: String,
+    /// The name its readings carry; without one, the name rover gives the
+    /// detected sensor it is paired with (`detected-1`, ...).
+    #[serde(default)]
+    pub id: Option<String>,
+    /// The zone it is installed in, for the technician (rover does not
+    /// rely on it).
+    #[serde(default)]
+    pub zone: Option<String>,
     #[serde(default)]
     pub description: String,
 }
@@ -150,6 +173,16 @@ impl Places {
             .find(|s| s.ble_address.eq_ignore_ascii_case(address))
     }
 
+    /// Whether the bundle lists this address, placed or in the inventory:
+    /// rover connects to no other.
+    pub fn lists_address(&self, address: &str) -> bool {
+        self.sensor_by_address(address).is_some()
+            || self
+                .inventory
+                .iter()
+                .any(|s| s.ble_address.eq_ignore_ascii_case(address))
+    }
+
     fn validate(&self, path: &Path) -> Result<(), Diagnostic> {
         let bad = |m: String| Err(Diagnostic::file_error(path, m));
         for (name, p) in &self.places {
@@ -185,6 +218,47 @@ impl Places {
                 return bad(format!(
                     "sensors `{}` and `{}` share BLE address {}",
                     other.id, s.id, s.ble_address
+                ));
+            }
+        }
+        for (i, s) in self.inventory.iter().enumerate() {
+            let name = match &s.id {
+                Some(id) => format!("inventory sensor `{id}`"),
+                None => format!("inventory entry #{}", i + 1),
+            };
+            if !is_ble_address(&s.ble_address) {
+                return bad(format!(
+                    "{name} has BLE address `{}`; expected six hex pairs like C4:7C:8D:6A:12:01",
+                    s.ble_address
+                ));
+            }
+            if let Some(id) = &s.id {
+                if id.trim().is_empty() {
+                    return bad(format!("inventory entry #{} has an empty `id`", i + 1));
+                }
+                if self.sensor(id).is_some()
+                    || self.inventory[..i]
+                        .iter()
+                        .any(|o| o.id.as_ref() == Some(id))
+                {
+                    return bad(format!("sensor id `{id}` is used twice"));
+                }
+            }
+            if self.sensor_by_address(&s.ble_address).is_some()
+                || self.inventory[..i]
+                    .iter()
+                    .any(|o| o.ble_address.eq_ignore_ascii_case(&s.ble_address))
+            {
+                return bad(format!(
+                    "BLE address {} is listed twice ({name})",
+                    s.ble_address
+                ));
+            }
+            if let Some(z) = &s.zone
+                && !self.zones.contains_key(z)
+            {
+                return bad(format!(
+                    "{name} is in zone `{z}`, which the file does not define"
                 ));
             }
         }

@@ -148,6 +148,11 @@ pub struct CameraProfile {
     /// drops small contours; rover's value: a 6 cm sensor at 4 m is about
     /// 8 × 8 px at 640 px over 90°).
     pub min_blob_area_px: f64,
+    /// How often a looking step runs the detector (≤ `frame_rate_hz`).
+    /// Rover's choice: at 2.5 km/h the robot moves 0.14 m between frames,
+    /// and a sensor stays in view for many of them, so 5 Hz loses nothing
+    /// the fusion needs and costs a third of 15 Hz.
+    pub detect_rate_hz: f64,
 }
 
 /// LQR path follower (DESIGN.md §3.2, thesis §5).
@@ -243,6 +248,7 @@ impl Default for CameraProfile {
                 high: [130, 255, 255],
             },
             min_blob_area_px: 30.0,
+            detect_rate_hz: 5.0,
         }
     }
 }
@@ -321,6 +327,16 @@ impl RobotProfile {
             return Err(Diagnostic::file_error(
                 path,
                 "`camera.min_blob_area_px` must be a number of at least 0",
+            ));
+        }
+        let rate = self.camera.detect_rate_hz;
+        if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
+            return Err(Diagnostic::file_error(
+                path,
+                format!(
+                    "`camera.detect_rate_hz` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
+                    self.camera.frame_rate_hz
+                ),
             ));
         }
         if self.encoder_ticks_per_wheel_rev == 0 {

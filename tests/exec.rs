@@ -99,14 +99,46 @@ fn test_course_stays_within_the_seed_requirement() {
 }
 
 #[test]
-fn plant_round_localizes_sweeps_and_stops_clearly_at_detect() {
+fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
     let (r, rep, dir) = exec("missions/plant.mis", "plant");
-    assert_eq!(r.code, 1);
-    assert_eq!(rep["outcome"], "failed");
-    let reason = rep["reason"].as_str().unwrap();
-    assert!(reason.contains("`detect` is not available yet"), "{reason}");
-    assert_eq!(rep["steps"][0]["status"], "done", "localize: {rep}");
-    assert_eq!(rep["steps"][1]["status"], "done", "sweep: {rep}");
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(rep["outcome"], "succeeded");
+    let mut read: Vec<&str> = rep["readings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["sensor"].as_str().unwrap())
+        .collect();
+    read.sort();
+    // pump-2 is only in the inventory: the camera placed it, BLE named it.
+    assert_eq!(
+        read,
+        ["compressor-1", "conveyor-1", "motor-1", "pump-1", "pump-2"],
+        "{rep}"
+    );
+    let detected = rep["sensors_detected"].as_array().unwrap();
+    let pump2 = detected
+        .iter()
+        .find(|d| d["listed_id"] == "pump-2")
+        .expect("a detected sensor paired with pump-2");
+    let (x, y) = (
+        pump2["x_m"].as_f64().unwrap(),
+        pump2["y_m"].as_f64().unwrap(),
+    );
+    assert!(
+        (x - 9.22).hypot(y - 1.4) < 0.15,
+        "pump-2 placed at ({x}, {y})"
+    );
+    // Every known sensor was seen where the places file has it.
+    let confirmed = rep["sensors_confirmed"].as_array().unwrap();
+    assert_eq!(confirmed.len(), 4, "{confirmed:?}");
+    for c in confirmed {
+        assert!(c["offset_m"].as_f64().unwrap() < 0.15, "{c}");
+    }
+    // No distractor got a sensor's address.
+    for d in detected.iter().filter(|d| d["listed_id"] != "pump-2") {
+        assert!(d["ble_address"].is_null(), "{d}");
+    }
     // Global localization found the true pose (the robot did not know it).
     let trace = std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
     let loc: serde_json::Value = trace
@@ -236,10 +268,9 @@ fn hall_sweep_drives_the_lanes_over_the_whole_hall() {
     assert!(rep["collisions"].as_u64().unwrap() <= 4, "{rep}");
     let log = rep["log"].as_array().unwrap();
     assert!(
-        log.iter().any(|l| l
-            .as_str()
-            .unwrap()
-            .contains("detection is not available yet")),
+        log.iter()
+            .any(|l| l.as_str().unwrap().contains("camera looked at")
+                && l.as_str().unwrap().contains("pump-1")),
         "{log:?}"
     );
     // Where the robot truly went: every hall floor point the robot fits at

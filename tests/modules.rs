@@ -21,10 +21,12 @@ fn workspace(name: &str, modules: &str, mission: &str) -> PathBuf {
     ] {
         std::fs::copy(root().join("maps").join(f), dir.join("maps").join(f)).unwrap();
     }
+    // The shipped profile's own `modules:` section (the last one) gives way to the test's.
     let profile = std::fs::read_to_string(root().join("robots/nexus-2wd.yaml")).unwrap();
+    let own = profile.find("\nmodules:").map_or(profile.len(), |i| i + 1);
     std::fs::write(
         dir.join("robots/nexus-2wd.yaml"),
-        format!("{profile}{modules}"),
+        format!("{}{modules}", &profile[..own]),
     )
     .unwrap();
     std::fs::write(dir.join("missions/m.mis"), mission).unwrap();

@@ -10,14 +10,15 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// `rover bench`: each mission twice, camera off (as `exec` runs: nothing
-/// reads frames until the vision issue lands) and camera on (every sensor
-/// at its real rate), into a temporary run folder.
+/// `rover bench`: each mission twice, into a temporary run folder: with no
+/// camera at all, and as `exec` runs it (frames rendered and run through
+/// the detector while a step looks, at the camera's rate).
 pub fn run(missions: &[PathBuf]) -> Outcome {
     let defaults = [
         PathBuf::from("missions/known-sensors.mis"),
         PathBuf::from("missions/route.mis"),
         PathBuf::from("missions/test-course.mis"),
+        PathBuf::from("missions/plant.mis"),
     ];
     let missions = if missions.is_empty() {
         &defaults[..]
@@ -31,7 +32,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
     );
     println!(
         "{:<32} {:>8} {:>23} {:>23}",
-        "", "", "camera off", "camera on"
+        "", "", "no camera", "as exec runs"
     );
     let mut worst = Outcome::Ok;
     for mission in missions {
@@ -48,7 +49,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
         };
         let mut cells = Vec::new();
         let mut sim_s = 0.0;
-        for camera in [false, true] {
+        for camera in [false, super::exec::uses_camera(&checked)] {
             let (mut sim, truth_layout) =
                 match simulator(&checked, mission, None, None, None, camera) {
                     Ok(s) => s,

@@ -81,11 +81,14 @@ fn render_summary(s: &summary::Summary, warnings: usize) -> String {
     );
     for r in &s.steps {
         let text = format!("{}{}", "  ".repeat(r.depth), r.text);
-        let note = r
+        let mut note = r
             .note
             .as_deref()
             .map(|n| format!("  ({n})"))
             .unwrap_or_default();
+        if r.uses_camera {
+            note += "  [camera]";
+        }
         let _ = writeln!(
             out,
             "  {:>4}  {:<44} {:>7.1} m {:>9}{note}",

@@ -1,6 +1,5 @@
 //! The action nodes of a mission: long actions are stateful (start /
-//! running / halted) and ticked at the control rate. An action whose module
-//! is not built yet fails with "not available yet" instead of pretending.
+//! running / halted) and ticked at the control rate.
 
 use super::context::{BACK_OFF_S, ExecContext};
 use super::record::Reading;
@@ -80,13 +79,9 @@ impl Goto {
                         .current_sensor()
                         .ok_or("no current sensor: `goto sensor` outside `for each sensor`")?,
                 };
-                let s = ctx
-                    .nav
-                    .bundle
-                    .places
-                    .sensor(&id)
+                let (sx, sy) = ctx
+                    .sensor_position(&id)
                     .ok_or_else(|| format!("sensor `{id}` has no known position"))?;
-                let (sx, sy) = (s.x_m, s.y_m);
                 let stand = ctx
                     .nav
                     .bundle
@@ -281,12 +276,50 @@ pub(super) fn path_length(p: &[(f64, f64)]) -> f64 {
 }
 
 /// `read ble`: connect, read, keep the reading; fail after the timeout.
+///
+/// A sensor the camera detected has no address yet: the robot, at its
+/// standoff, listens for `PAIR_LISTEN_S` and pairs it with the strongest
+/// advertised address of the bundle's inventory that no other sensor has
+/// taken and no reading of this run came from. It must be clearly the
+/// strongest and near; else the step fails, saying what it heard. An
+/// address the bundle does not list is never connected to: it is logged.
 pub struct ReadBle {
     pub target: BleTarget,
     pub timeout_s: f64,
     deadline_s: f64,
     sensor: Option<String>,
     reason: Option<String>,
+    pairing: Option<Pairing>,
+}
+
+/// Listening before pairing a detected sensor.
+struct Pairing {
+    detected_id: String,
+    until_s: f64,
+    next_scan_s: f64,
+    /// Address → (sum of RSSI, samples).
+    heard: std::collections::BTreeMap<String, (f64, u32)>,
+}
+
+/// How long a pairing listens, and how often it scans. Rover's choices: 10
+/// samples average the simulated radio's 2 dB noise down to 0.6 dB.
+const PAIR_LISTEN_S: f64 = 1.0;
+const PAIR_SCAN_PERIOD_S: f64 = 0.1;
+/// The paired address must be at least this strong: about 1.9 m with the
+/// simulated radio's path loss (−59 dBm at 1 m, exponent 2.2), and the
+/// standoff is 0.8 m, so a sensor behind the machine (2.6 m from a blue
+/// bin, −68 dBm) is not taken for the thing in front of the robot.
+const PAIR_MIN_RSSI_DBM: f64 = -65.0;
+/// ... and this much stronger than the next candidate.
+const PAIR_MARGIN_DB: f64 = 3.0;
+
+enum Resolved {
+    Address {
+        sensor: Option<String>,
+        address: String,
+    },
+    /// A detected sensor with no address yet.
+    Pair(String),
 }
 
 impl ReadBle {
@@ -297,45 +330,186 @@ impl ReadBle {
             deadline_s: 0.0,
             sensor: None,
             reason: None,
+            pairing: None,
         }
     }
 
-    fn address(&self, ctx: &mut Ctx) -> Result<(Option<String>, String), String> {
+    fn resolve(&self, ctx: &mut Ctx) -> Result<Resolved, String> {
         match &self.target {
-            BleTarget::Address { address } => Ok((
-                ctx.nav
+            BleTarget::Address { address } => Ok(Resolved::Address {
+                sensor: ctx
+                    .nav
                     .bundle
                     .places
                     .sensor_by_address(address)
                     .map(|s| s.id.clone()),
-                address.clone(),
-            )),
-            BleTarget::Sensor { id, address } => Ok((Some(id.clone()), address.clone())),
+                address: address.clone(),
+            }),
+            BleTarget::Sensor { id, address } => Ok(Resolved::Address {
+                sensor: Some(id.clone()),
+                address: address.clone(),
+            }),
             BleTarget::Current => {
                 let id = ctx
                     .current_sensor()
                     .ok_or("no current sensor: `read ble` outside `for each sensor`")?;
-                let s = ctx
-                    .nav
-                    .bundle
-                    .places
-                    .sensor(&id)
-                    .ok_or_else(|| format!("sensor `{id}` has no known BLE address"))?;
-                Ok((Some(id), s.ble_address.clone()))
+                if let Some(s) = ctx.nav.bundle.places.sensor(&id) {
+                    return Ok(Resolved::Address {
+                        sensor: Some(id),
+                        address: s.ble_address.clone(),
+                    });
+                }
+                match ctx.nav.sensors.detected(&id) {
+                    Some(d) => Ok(match &d.ble_address {
+                        Some(a) => Resolved::Address {
+                            sensor: Some(d.listed_id.clone().unwrap_or(id)),
+                            address: a.clone(),
+                        },
+                        None => Resolved::Pair(id),
+                    }),
+                    None => Err(format!("sensor `{id}` has no known BLE address")),
+                }
             }
         }
+    }
+
+    fn start_read(&mut self, ctx: &mut Ctx, sensor: Option<String>, address: &str) {
+        self.sensor = sensor;
+        ctx.link.robot.ble_start_read(address);
+    }
+
+    /// Listen, then pair; `Err` is the step's failure.
+    fn pair(&mut self, ctx: &mut Ctx) -> Result<Option<(String, String)>, String> {
+        let now = ctx.link.robot.now_s();
+        let Some(p) = &mut self.pairing else {
+            return Ok(None);
+        };
+        if now >= p.next_scan_s {
+            p.next_scan_s = now + PAIR_SCAN_PERIOD_S;
+            for a in ctx.link.robot.ble_scan() {
+                let e = p.heard.entry(a.address).or_insert((0.0, 0));
+                e.0 += a.rssi_dbm;
+                e.1 += 1;
+            }
+        }
+        if now < p.until_s {
+            return Ok(None);
+        }
+        let p = self.pairing.take().expect("pairing was checked above");
+        let places = &ctx.nav.bundle.places;
+        let book = &ctx.nav.sensors;
+        let read: Vec<&str> = ctx
+            .record
+            .readings
+            .iter()
+            .map(|r| r.reading.address.as_str())
+            .collect();
+        let mut candidates = Vec::new();
+        let mut unlisted = Vec::new();
+        for (address, (sum, n)) in &p.heard {
+            let rssi = sum / f64::from(*n);
+            if !places.lists_address(address) {
+                unlisted.push(format!("{address} ({rssi:.0} dBm)"));
+                continue;
+            }
+            let taken = book.detected.iter().any(|d| {
+                d.ble_address
+                    .as_deref()
+                    .is_some_and(|a| a.eq_ignore_ascii_case(address))
+            });
+            let listed = places
+                .inventory
+                .iter()
+                .find(|s| s.ble_address.eq_ignore_ascii_case(address));
+            if let Some(listed) = listed
+                && !taken
+                && !read.iter().any(|a| a.eq_ignore_ascii_case(address))
+            {
+                candidates.push((rssi, address.clone(), listed.id.clone()));
+            }
+        }
+        if !unlisted.is_empty() {
+            let t = ctx.link.robot.now_s();
+            let line = format!(
+                "pairing {}: heard addresses the bundle does not list, never connected to: {}",
+                p.detected_id,
+                unlisted.join(", ")
+            );
+            ctx.record.run.trace(&serde_json::json!({ "t": t, "event": "ble_unlisted", "sensor": p.detected_id, "heard": unlisted }));
+            ctx.record.log(t, line);
+        }
+        candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let heard: Vec<String> = candidates
+            .iter()
+            .map(|(r, a, _)| format!("{a} {r:.0} dBm"))
+            .collect();
+        let Some((best, address, listed_id)) = candidates.first().cloned() else {
+            return Err(format!(
+                "{} was detected by the camera, but no unread address of the inventory is advertised here",
+                p.detected_id
+            ));
+        };
+        if best < PAIR_MIN_RSSI_DBM {
+            return Err(format!(
+                "{} was detected by the camera, but the strongest unread address of the inventory is weak ({}), so it is not this sensor",
+                p.detected_id,
+                heard.join(", ")
+            ));
+        }
+        if candidates
+            .get(1)
+            .is_some_and(|c| best - c.0 < PAIR_MARGIN_DB)
+        {
+            return Err(format!(
+                "cannot tell which inventory address {} has: {}",
+                p.detected_id,
+                heard.join(", ")
+            ));
+        }
+        let d = ctx
+            .nav
+            .sensors
+            .detected_mut(&p.detected_id)
+            .expect("a pairing is for a detected sensor");
+        d.ble_address = Some(address.clone());
+        d.listed_id = listed_id.clone();
+        let t = ctx.link.robot.now_s();
+        ctx.record.run.trace(&serde_json::json!({ "t": t, "event": "ble_paired", "sensor": p.detected_id, "address": address, "rssi_dbm": best, "listed_id": listed_id }));
+        ctx.record.log(
+            t,
+            format!(
+                "paired {} with {address} ({best:.0} dBm{})",
+                p.detected_id,
+                listed_id
+                    .as_ref()
+                    .map(|i| format!(", inventory `{i}`"))
+                    .unwrap_or_default()
+            ),
+        );
+        Ok(Some((listed_id.unwrap_or(p.detected_id), address)))
     }
 }
 
 impl<'a> Action<Ctx<'a>> for ReadBle {
     fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
         self.reason = None;
-        match self.address(ctx) {
-            Ok((sensor, address)) => {
-                self.sensor = sensor;
-                self.deadline_s = ctx.link.robot.now_s() + self.timeout_s;
-                ctx.link.robot.ble_start_read(&address);
+        self.pairing = None;
+        self.deadline_s = ctx.link.robot.now_s() + self.timeout_s;
+        match self.resolve(ctx) {
+            Ok(Resolved::Address { sensor, address }) => {
+                self.start_read(ctx, sensor, &address);
                 Status::Running
+            }
+            Ok(Resolved::Pair(id)) => {
+                let now = ctx.link.robot.now_s();
+                self.sensor = Some(id.clone());
+                self.pairing = Some(Pairing {
+                    detected_id: id,
+                    until_s: now + PAIR_LISTEN_S,
+                    next_scan_s: now,
+                    heard: Default::default(),
+                });
+                self.on_running(ctx)
             }
             Err(e) => {
                 self.reason = Some(e);
@@ -345,6 +519,19 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
+        if self.pairing.is_some() {
+            return match self.pair(ctx) {
+                Ok(None) => Status::Running,
+                Ok(Some((sensor, address))) => {
+                    self.start_read(ctx, Some(sensor), &address);
+                    Status::Running
+                }
+                Err(e) => {
+                    self.reason = Some(e);
+                    Status::Failure
+                }
+            };
+        }
         match ctx.link.robot.ble_poll() {
             BlePoll::Done(reading) => {
                 let sim_time_s = ctx.link.robot.now_s();
@@ -370,7 +557,9 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
         }
     }
 
-    fn on_halted(&mut self, _ctx: &mut Ctx<'a>) {}
+    fn on_halted(&mut self, _ctx: &mut Ctx<'a>) {
+        self.pairing = None;
+    }
 
     fn name(&self) -> String {
         match &self.target {
@@ -445,35 +634,5 @@ impl<'a> Action<Ctx<'a>> for Log {
 
     fn name(&self) -> String {
         format!("log \"{}\"", self.message)
-    }
-}
-
-/// An action whose module is not built yet: it fails, saying so.
-pub struct NotAvailable {
-    pub action: &'static str,
-    pub needs: &'static str,
-}
-
-impl<'a> Action<Ctx<'a>> for NotAvailable {
-    fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        ctx.stop();
-        Status::Failure
-    }
-
-    fn on_running(&mut self, ctx: &mut Ctx<'a>) -> Status {
-        self.on_start(ctx)
-    }
-
-    fn on_halted(&mut self, _ctx: &mut Ctx<'a>) {}
-
-    fn name(&self) -> String {
-        self.action.to_string()
-    }
-
-    fn failure_reason(&self) -> Option<String> {
-        Some(format!(
-            "`{}` is not available yet: it needs {}, which rover does not have yet",
-            self.action, self.needs
-        ))
     }
 }

@@ -139,6 +139,8 @@ pub struct Navigation {
     pub frame_in_truth: Pose2,
     /// The simulator's true layout, for scoring a built map; `None` on hardware.
     pub truth_layout: Option<Rc<crate::map::OccupancyGrid>>,
+    /// What the camera has found.
+    pub sensors: super::looking::SensorBook,
 }
 
 impl Navigation {
@@ -226,6 +228,8 @@ pub struct TreeBook {
     pub for_each_blocks: HashMap<String, (usize, String)>,
     /// The step shown on the progress line.
     pub current_step: Option<usize>,
+    /// The blackboard list of every `for each sensor`: detected sensors join them all.
+    pub sensor_lists: Vec<String>,
 }
 
 impl ExecContext<'_> {
@@ -310,6 +314,15 @@ impl ExecContext<'_> {
     pub fn path_blocked(&mut self, points: &[(f64, f64)]) -> bool {
         self.nav
             .path_blocked(points, self.settings.profile.footprint_radius_m)
+    }
+
+    /// Where a sensor is: the bundle's place for a known one, the camera's
+    /// estimate for a detected one.
+    pub fn sensor_position(&self, id: &str) -> Option<(f64, f64)> {
+        match self.nav.bundle.places.sensor(id) {
+            Some(s) => Some((s.x_m, s.y_m)),
+            None => self.nav.sensors.detected(id).map(|d| (d.x_m, d.y_m)),
+        }
     }
 
     pub fn current_sensor(&mut self) -> Option<String> {

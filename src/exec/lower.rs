@@ -3,7 +3,7 @@
 //! the third top-level step, `3.1` for the first step inside it) so status
 //! changes can be mapped back to steps.
 
-use super::actions::{Goto, Log, NotAvailable, ReadBle, Wait};
+use super::actions::{Goto, Log, ReadBle, Wait};
 use super::context::{CURRENT_SENSOR, ExecContext};
 use super::record::{StepRecord, StepStatus};
 use crate::bt::Node;
@@ -100,6 +100,19 @@ impl Lowerer {
             Action::ForEachSensor { body } => {
                 let list = sensor_list_key(id);
                 let block = self.block(id, 0, body);
+                // `on failure skip` / `retry N` of a loop are per sensor: a
+                // sensor that cannot be read is skipped, the rest still run.
+                // The wrapper takes the block's name: a sensor counts as
+                // visited (for `--resume`) when its iteration is over.
+                let name = block.name().to_string();
+                let block = match &step.on_failure {
+                    FailurePolicy::Skip => Node::skip(block.named(format!("{id} body"))),
+                    FailurePolicy::Retry { times } => {
+                        Node::retry(*times, block.named(format!("{id} body")))
+                    }
+                    _ => block,
+                }
+                .named(name);
                 if !id.contains('.') {
                     self.for_each_blocks.insert(
                         block.name().to_string(),
@@ -134,10 +147,7 @@ impl Lowerer {
             Action::Sweep { spacing_m, zone } => {
                 Node::action(super::sweep::Sweep::new(*spacing_m, zone.clone()))
             }
-            Action::Detect { .. } => Node::action(NotAvailable {
-                action: "detect",
-                needs: "the camera sensor detector (the vision issue)",
-            }),
+            Action::Detect { spin_rad } => Node::action(super::looking::Detect::new(*spin_rad)),
             Action::MapRoom {
                 max_width_m,
                 max_height_m,
@@ -148,7 +158,13 @@ impl Lowerer {
                 save_to.clone(),
             )),
         };
+        let per_sensor = matches!(step.action, Action::ForEachSensor { .. })
+            && matches!(
+                step.on_failure,
+                FailurePolicy::Skip | FailurePolicy::Retry { .. }
+            );
         let node = match &step.on_failure {
+            _ if per_sensor => node,
             FailurePolicy::Propagate => node,
             FailurePolicy::Retry { times } => Node::retry(*times, node),
             FailurePolicy::Skip => Node::skip(node),

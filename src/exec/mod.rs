@@ -12,6 +12,7 @@ pub mod actions;
 pub mod context;
 pub mod explore;
 pub mod localize;
+pub mod looking;
 pub mod lower;
 pub mod record;
 pub mod run;

@@ -78,6 +78,24 @@ pub struct Report {
     /// The module that filled each slot.
     #[serde(default)]
     pub modules: crate::modules::ModuleSet,
+    /// Sensors the camera found that the bundle does not place.
+    #[serde(default)]
+    pub sensors_detected: Vec<super::looking::DetectedSensor>,
+    /// Known sensors the camera saw, and where it placed them.
+    #[serde(default)]
+    pub sensors_confirmed: Vec<ConfirmedSensor>,
+}
+
+/// A known sensor the camera saw: its place in the bundle and the camera's estimate.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ConfirmedSensor {
+    pub id: String,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub sigma_m: f64,
+    pub sightings: u32,
+    /// Between the camera's estimate and the places file's position.
+    pub offset_m: f64,
 }
 
 /// Enough to continue a run from its first unfinished top-level step.
@@ -97,6 +115,9 @@ pub struct Checkpoint {
     pub max_cross_track_error_m: f64,
     pub readings: Vec<Reading>,
     pub collisions: u32,
+    /// What the camera found before the checkpoint.
+    #[serde(default)]
+    pub sensors_detected: Vec<super::looking::DetectedSensor>,
 }
 
 pub struct RunDir {

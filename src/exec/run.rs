@@ -3,6 +3,7 @@
 //! the tree finishes, the mission's time runs out, or Ctrl-C.
 
 use super::context::{ExecContext, Link, Modules, Navigation, RunRecord, Settings, TreeBook};
+use super::looking::SensorBook;
 use super::lower::{Lowered, lower};
 use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
@@ -90,16 +91,17 @@ pub fn run(
         sensor_lists,
     } = lower(&checked.plan, cp.map_or(&[][..], |c| &c.finished_steps));
     let mut blackboard = Blackboard::new();
+    let detected_before = cp.map_or_else(Vec::new, |c| c.sensors_detected.clone());
     for list in &sensor_lists {
-        for s in &bundle.places.sensors {
+        let ids = bundle.places.sensors.iter().map(|s| &s.id);
+        for id in ids.chain(detected_before.iter().map(|d| &d.id)) {
             let visited = cp.is_some_and(|c| {
                 c.visited_sensors.iter().any(|(i, v)| {
-                    list == &super::lower::sensor_list_key(&(i + 1).to_string())
-                        && v.contains(&s.id)
+                    list == &super::lower::sensor_list_key(&(i + 1).to_string()) && v.contains(id)
                 })
             });
             if !visited {
-                blackboard.push(list.clone(), s.id.clone());
+                blackboard.push(list.clone(), id.clone());
             }
         }
     }
@@ -126,6 +128,8 @@ pub fn run(
                 collisions: cp.map_or(0, |c| c.collisions),
                 resumed_from: resume.map(|r| r.from.clone()),
                 modules: set,
+                sensors_detected: detected_before,
+                sensors_confirmed: Vec::new(),
             };
             run_dir.write_report(&report)?;
             return Ok(report);
@@ -162,6 +166,7 @@ pub fn run(
                 Some(_) => Pose2::default(),
             },
             truth_layout: options.truth_layout.clone().map(Rc::new),
+            sensors: SensorBook::with_detected(profile, detected_before),
         },
         record: RunRecord {
             run: run_dir,
@@ -182,6 +187,7 @@ pub fn run(
             step_of_node,
             for_each_blocks,
             current_step: None,
+            sensor_lists,
         },
         link: Link {
             robot,
@@ -235,9 +241,13 @@ pub fn run(
         }
         let now = ctx.link.robot.advance(ctx.settings.control_dt_s);
         ctx.update_odometry();
-        // Frames are rendered when taken; nothing uses them until the
-        // vision issue lands, but a robot with a camera on delivers them.
-        let _frame = ctx.link.robot.take_frame();
+        // Frames are rendered when taken: only while a step looks, at the
+        // rate it needs.
+        if ctx.nav.sensors.frame_due(now)
+            && let Some(frame) = ctx.link.robot.take_frame()
+        {
+            super::looking::process_frame(&mut ctx, &frame);
+        }
         if std::mem::take(&mut ctx.nav.bundle_changed) {
             let nav = &mut ctx.nav;
             nav.modules.localizer.set_map(&nav.bundle.map.grid);
@@ -337,6 +347,8 @@ pub fn run(
         collisions: collisions_before + ctx.link.robot.collisions(),
         resumed_from: resume.map(|r| r.from.clone()),
         modules: set,
+        sensors_detected: ctx.nav.sensors.detected.clone(),
+        sensors_confirmed: confirmed_sensors(&ctx),
     };
     ctx.record.run.write_report(&report)?;
     Ok(report)
@@ -372,7 +384,29 @@ fn checkpoint(
         max_cross_track_error_m: ctx.record.max_cross_track_error_m,
         readings: ctx.record.readings.clone(),
         collisions: collisions_before + ctx.link.robot.collisions(),
+        sensors_detected: ctx.nav.sensors.detected.clone(),
     }
+}
+
+fn confirmed_sensors(ctx: &ExecContext) -> Vec<super::record::ConfirmedSensor> {
+    ctx.nav
+        .sensors
+        .confirmed_known
+        .iter()
+        .map(|(id, t)| super::record::ConfirmedSensor {
+            id: id.clone(),
+            x_m: t.x_m,
+            y_m: t.y_m,
+            sigma_m: t.sigma_m,
+            sightings: t.sightings,
+            offset_m: ctx
+                .nav
+                .bundle
+                .places
+                .sensor(id)
+                .map_or(f64::NAN, |s| (s.x_m - t.x_m).hypot(s.y_m - t.y_m)),
+        })
+        .collect()
 }
 
 /// Readings of a report, for the summary.

@@ -3,8 +3,8 @@
 //! sweep skip the blocked stretch and rejoin the lanes past it; what was
 //! skipped is reported, not hidden.
 //!
-//! Sensor detection along the way needs the camera detector (the vision
-//! issue): until it exists, a sweep only drives, and says so in the run log.
+//! The camera looks all the way (see [`super::looking`]), unless the robot's
+//! detector is `none`: then a sweep only drives, and says so in the run log.
 
 use super::actions::path_length;
 use super::context::{BACK_OFF_S, ExecContext};
@@ -73,6 +73,7 @@ impl Sweep {
 
     fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
         ctx.stop();
+        ctx.nav.sensors.looking = false;
         self.state = State::Idle;
         self.reason = Some(reason);
         Status::Failure
@@ -328,9 +329,18 @@ impl Sweep {
         } else {
             format!("the whole {total:.1} m coverage path")
         };
-        let message = format!(
-            "sweep: drove {driven}; sensor detection is not available yet (it needs the camera detector of the vision issue), so the sensors are the places file's"
-        );
+        let message = if ctx.nav.sensors.looking {
+            ctx.nav.sensors.looking = false;
+            let seen = super::looking::conclude(ctx, "sweep");
+            format!(
+                "sweep: drove {driven}; {}",
+                seen.trim_start_matches("sweep: ")
+            )
+        } else {
+            format!(
+                "sweep: drove {driven}; the robot's detector is `none`, so the sensors are the places file's"
+            )
+        };
         ctx.record.logs.push(format!("[{t:.1} s] {message}"));
         ctx.record.run.trace(&serde_json::json!({
             "t": t, "event": "sweep_done", "length_m": total, "skipped_m": self.skipped_m,
@@ -346,6 +356,8 @@ impl<'a> Action<Ctx<'a>> for Sweep {
         if let Err(e) = self.plan_route(ctx) {
             return self.fail(ctx, e);
         }
+        ctx.nav.sensors.looking =
+            ctx.nav.modules.set.detector != crate::modules::DetectorKind::None;
         self.start_leg(ctx)
     }
 
@@ -355,6 +367,7 @@ impl<'a> Action<Ctx<'a>> for Sweep {
 
     fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
         ctx.stop();
+        ctx.nav.sensors.looking = false;
         self.state = State::Idle;
     }
 

@@ -43,6 +43,8 @@ pub struct Row {
     pub duration_s: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// The step runs the camera and the detector module.
+    pub uses_camera: bool,
 }
 
 struct Estimator<'c> {
@@ -123,6 +125,8 @@ impl Estimator<'_> {
             distance_m: 0.0,
             duration_s: 0.0,
             note,
+            uses_camera: matches!(step.action, Action::Sweep { .. } | Action::Detect { .. })
+                && self.checked.robot.module_set().detector != crate::modules::DetectorKind::None,
         });
         self.rows.len() - 1
     }

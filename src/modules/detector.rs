@@ -1,10 +1,9 @@
 //! The `detector` slot: a camera frame → the sensors seen in it.
 //!
-//! - `none` (the default until the vision issue lands): finds nothing, and
-//!   says so by its name; `detect` still fails with "not available yet".
-//! - `hsv`: the seed's first stage alone ([`crate::vision::hsv`]): every
-//!   blue region big enough, so a blue bin passes as well (the seed
-//!   measured 57.7 % precision for it).
+//! - `hsv` (the default): the seed's first stage alone
+//!   ([`crate::vision::hsv`]): every blue region big enough, so a blue bin
+//!   passes as well (the seed measured 57.7 % precision for it).
+//! - `none`: no camera work; the checker refuses `detect`.
 //! - `mobilenet`: the seed's MobileNetV2 stage (DESIGN.md §3.9) on ONNX
 //!   Runtime. Not built yet: starting it fails with the reason (its model
 //!   file is missing, or the runtime link is not built), before the robot

@@ -160,8 +160,8 @@ kinds!(
 kinds!(
     /// The `detector` slot's implementations.
     DetectorKind, Slot::Detector, [
-    None = "none": "finds nothing: the camera detector is not built yet (the vision issue); `detect` says so",
     Hsv = "hsv": "the seed's stage one alone: HSV segmentation of the sensor blue, contours, small ones dropped; other blues pass too",
+    None = "none": "no camera work: `sweep` only drives, and `detect` is refused at check time",
     Mobilenet = "mobilenet": "MobileNetV2 on ONNX Runtime, model models/sensor-detector.onnx: not available yet",
 ]);
 

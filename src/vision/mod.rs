@@ -7,6 +7,8 @@
 //! obstacle pipeline, and detections placed on the map.
 
 pub mod crop;
+pub mod fusion;
+pub mod geometry;
 pub mod hsv;
 
 pub use crop::{CROP_PX, crop_rgb, crop_window, to_tensor};

@@ -248,6 +248,16 @@ impl Checker<'_> {
                 goal: self.goal(target)?,
             },
             StepKind::Detect { spin } => {
+                if self.robot.module_set().detector == crate::modules::DetectorKind::None {
+                    self.error(
+                        step.span,
+                        format!(
+                            "robot `{}` has no sensor detector (`detector: none`), so `detect` would find nothing",
+                            self.robot.name
+                        ),
+                        "choose `detector: mobilenet` (or `hsv`) under `modules:` in the robot profile",
+                    );
+                }
                 let spin_rad = match spin {
                     Some(q) => self.positive(q, Dimension::Angle, "a spin")?,
                     None => std::f64::consts::TAU,
