@@ -153,6 +153,11 @@ pub(crate) struct Camera {
     /// A strip of the image, column-major and planar, while it is painted.
     strip_rgb: Vec<u32>,
     strip_depth: Vec<f32>,
+    strip_ids: Vec<u16>,
+    /// The turn rate when the latest frame was captured (for motion blur),
+    /// and the last physics step's time and pose.
+    latest_turn_rad_s: f64,
+    last_tick: Option<(f64, Pose2)>,
 }
 
 /// How a span of a column gets its depth.
@@ -168,13 +173,41 @@ enum DepthOf {
     None,
 }
 
+/// How a span of a column gets its colour: flat, or per row from a
+/// texture of [`super::texture`] at the surface's world coordinates.
+#[derive(Debug, Clone, Copy)]
+enum Look {
+    Flat,
+    /// The floor: tiles, stains and the shadows of the column's boxes.
+    Floor,
+    /// A wall `s_m` along it (a vertical face at Z-depth `z_m`).
+    Wall {
+        s_m: f64,
+        z_m: f64,
+    },
+    /// A box's vertical face at Z-depth `z_m`, `u_m` across it.
+    Face {
+        index: u16,
+        u_m: f64,
+        half_m: f64,
+        z_m: f64,
+        /// Cosine between the ray and the face's normal.
+        facing: f64,
+        /// Label paper lit as the face is (sensors).
+        paper: [f32; 3],
+    },
+}
+
 /// Rows up to `end` (exclusive; the span starts where the previous ended)
-/// of one column show this colour (lit for the column) and depth.
+/// of one column show this colour (lit for the column), look and depth, of
+/// object `id` (0: the room; 1 + index: the scene's box).
 #[derive(Debug, Clone, Copy)]
 struct Span {
     end: usize,
     rgb: [f32; 3],
     depth: DepthOf,
+    look: Look,
+    id: u16,
 }
 
 /// Paint `span` over pixel rows `from..to` of a column's spans, `list`
@@ -215,7 +248,8 @@ fn overlay(list: &mut Vec<Span>, tmp: &mut Vec<Span>, from: usize, to: usize, sp
 /// Per-row values of a frame: lighting, and the floor's depth and noise.
 struct Rows<'a> {
     light: &'a [f32],
-    floor_light: &'a [f32],
+    floor_z: &'a [f64],
+    floor_dim: &'a [f32],
     floor_depth: &'a [f32],
     floor_frac: &'a [f32],
     /// Grey levels per noise table unit.
@@ -227,18 +261,21 @@ struct Rows<'a> {
 struct Column<'a> {
     rgb: &'a mut [u32],
     depth: &'a mut [f32],
+    ids: &'a mut [u16],
     noise: &'a [i8],
     depth_noise: &'a [i8],
 }
 
-/// Colour over a run of rows, packed as 0x00BBGGRR: simple enough to
+/// Colour over a column, packed as 0x00BBGGRR: simple enough to
 /// vectorise. (`v + 2^23` holds round(v) in its low mantissa bits for v in
 /// 0..=255: a conversion the compiler can do several at a time, unlike `as`.)
-fn colour(out: &mut [u32], rgb: [f32; 3], lights: &[f32], noise: &[i8], per_unit: f32) {
-    for ((o, &l), &n) in out.iter_mut().zip(lights).zip(noise) {
-        let grain = f32::from(n) * per_unit;
+fn colour(out: &mut [u32], px: &Planar, lights: &[f32], noise: &[i8], per_unit: f32) {
+    let n = out.len();
+    let (r, g, b) = (&px.r[..n], &px.g[..n], &px.b[..n]);
+    for (k, o) in out.iter_mut().enumerate() {
+        let (l, grain) = (lights[k], f32::from(noise[k]) * per_unit);
         let level = |c: f32| ((c * l + grain).clamp(0.0, 255.0) + 8_388_608.0).to_bits() & 0xFF;
-        *o = level(rgb[0]) | (level(rgb[1]) << 8) | (level(rgb[2]) << 16);
+        *o = level(r[k]) | (level(g[k]) << 8) | (level(b[k]) << 16);
     }
 }
 
@@ -256,28 +293,74 @@ fn flat_depth(out: &mut [f32], z: f32, frac: f32, noise: &[i8]) {
     }
 }
 
+/// A column's colours before lighting and noise, one plane per channel.
+#[derive(Default)]
+struct Planar {
+    r: Vec<f32>,
+    g: Vec<f32>,
+    b: Vec<f32>,
+}
+
+impl Planar {
+    fn resize(&mut self, h: usize) {
+        self.r.resize(h, 0.0);
+        self.g.resize(h, 0.0);
+        self.b.resize(h, 0.0);
+    }
+
+    fn fill(&mut self, a: usize, b: usize, rgb: [f32; 3]) {
+        self.r[a..b].fill(rgb[0]);
+        self.g[a..b].fill(rgb[1]);
+        self.b[a..b].fill(rgb[2]);
+    }
+
+    #[inline]
+    fn set(&mut self, i: usize, rgb: [f32; 3], k: f32) {
+        self.r[i] = rgb[0] * k;
+        self.g[i] = rgb[1] * k;
+        self.b[i] = rgb[2] * k;
+    }
+}
+
+/// What texturing a column needs to know besides its spans.
+struct ColumnGeometry<'a> {
+    lens: (f64, f64),
+    dir: (f64, f64),
+    /// Forward part of the ray (Z-depth = distance × this).
+    fwd: f64,
+    /// The floor shadows along the ray: box index, and where the ray
+    /// enters and leaves the shadow's reach.
+    shadows: &'a [(usize, f64, f64)],
+    /// The wall's distance along the ray, its normal.
+    wall: Option<(f64, (f64, f64))>,
+    /// Texture seed, fixed for the camera so the world's wear stays put.
+    salt: u32,
+}
+
 impl Column<'_> {
-    /// Paint the spans, top to bottom, each channel in a tight loop.
-    fn paint(self, spans: &[Span], rows: &Rows, m: &CameraModel, p: &CameraParams) {
+    /// Paint the spans, top to bottom: colours per span or per row from
+    /// its texture, then light and noise over the whole column at once.
+    fn paint(
+        self,
+        spans: &[Span],
+        rows: &Rows,
+        geo: &ColumnGeometry,
+        scene: &Scene,
+        m: &CameraModel,
+        p: &CameraParams,
+        px: &mut Planar,
+    ) {
+        let h = m.height_px;
+        px.resize(h);
         let mut start = 0;
         for span in spans {
-            let (a, b) = (start, span.end.max(start));
+            let (a, b) = (start, span.end.max(start).min(h));
             start = b;
             if a == b {
                 continue;
             }
-            let lights = match span.depth {
-                DepthOf::Floor => &rows.floor_light[a..b],
-                _ => &rows.light[a..b],
-            };
-            let noise = &self.noise[a..b];
-            colour(
-                &mut self.rgb[a..b],
-                span.rgb,
-                lights,
-                noise,
-                rows.pixel_noise,
-            );
+            self.ids[a..b].fill(span.id);
+            texture(span, a, b, rows, geo, scene, m, px);
             let depth = &mut self.depth[a..b];
             let dnoise = &self.depth_noise[a..b];
             match span.depth {
@@ -304,8 +387,186 @@ impl Column<'_> {
                 DepthOf::None => depth.fill(0.0),
             }
         }
+        colour(self.rgb, px, rows.light, self.noise, rows.pixel_noise);
     }
 }
+
+/// The colours of rows `a..b` of `span` into `px`.
+#[allow(clippy::too_many_arguments)]
+fn texture(
+    span: &Span,
+    a: usize,
+    b: usize,
+    rows: &Rows,
+    geo: &ColumnGeometry,
+    scene: &Scene,
+    m: &CameraModel,
+    px: &mut Planar,
+) {
+    use super::solid_box::BoxStyle;
+    use super::texture as tx;
+    // Height above the floor of row i on a vertical face at Z-depth z.
+    let height = |i: usize, z: f64| m.height_m - (i as f64 + 0.5 - m.cy_px) * z / m.fy_px;
+    match span.look {
+        Look::Flat => px.fill(a, b, span.rgb),
+        Look::Floor => {
+            let inv_fwd = 1.0 / geo.fwd;
+            let wall = geo
+                .wall
+                .map(|(t, n)| (t, (geo.dir.0 * n.0 + geo.dir.1 * n.1).abs()));
+            for i in a..b {
+                let z = rows.floor_z[i];
+                let t = z * inv_fwd;
+                let (x, y) = (geo.lens.0 + t * geo.dir.0, geo.lens.1 + t * geo.dir.1);
+                let pixel_m = z * z / (m.fy_px * m.height_m);
+                let mut k = tx::floor(x, y, pixel_m, geo.salt) * rows.floor_dim[i];
+                let mut shade = 1.0;
+                for &(index, t0, t1) in geo.shadows {
+                    if t >= t0 && t <= t1 {
+                        if let Some(bx) = scene.boxes().get(index) {
+                            let (nx, ny) = bx.nearest_point(x, y);
+                            let d = (nx - x).hypot(ny - y) / tx::SHADOW_REACH_M;
+                            if d < 1.0 {
+                                shade *= 1.0 - tx::SHADOW_DEPTH * (1.0 - d) * (1.0 - d);
+                            }
+                        }
+                    }
+                }
+                // The wall's foot: a little ambient occlusion.
+                if let Some((wt, cos)) = wall {
+                    let d = (wt - t) * cos / tx::SHADOW_REACH_M;
+                    if d < 1.0 {
+                        shade *= 1.0 - 0.5 * tx::SHADOW_DEPTH * (1.0 - d.max(0.0)).powi(2);
+                    }
+                }
+                k *= shade as f32;
+                px.set(i, span.rgb, k);
+            }
+        }
+        Look::Wall { s_m, z_m } => {
+            let pixel_m = z_m / m.fy_px;
+            for i in a..b {
+                let k = tx::wall(s_m, height(i, z_m), pixel_m, geo.salt);
+                px.set(i, span.rgb, k);
+            }
+        }
+        Look::Face {
+            index,
+            u_m,
+            half_m,
+            z_m,
+            facing,
+            paper,
+        } => {
+            let Some(bx) = scene.boxes().get(usize::from(index)) else {
+                px.fill(a, b, span.rgb);
+                return;
+            };
+            let salt = geo.salt ^ u32::from(index).wrapping_mul(0x9E37_79B9);
+            let pixel_m = z_m / m.fy_px;
+            let (bottom, top) = (bx.bottom_m, bx.top_m);
+            let tall = top - bottom;
+            match bx.style {
+                BoxStyle::Sensor => {
+                    for i in a..b {
+                        let v = height(i, z_m) - bottom;
+                        match tx::sensor_face(u_m, v, half_m, tall, facing, salt) {
+                            tx::SensorPixel::Housing(k) => px.set(i, span.rgb, k),
+                            tx::SensorPixel::Label(k) => px.set(i, paper, k),
+                        }
+                    }
+                }
+                BoxStyle::Bin => {
+                    let rib = tx::cell_random(index.into(), 1, salt) * 0.02 + 0.07;
+                    for i in a..b {
+                        let hh = height(i, z_m);
+                        let k = if top - hh < 0.035 {
+                            0.72
+                        } else if top - hh < 0.045 {
+                            1.15
+                        } else if (u_m.rem_euclid(f64::from(rib))) < 0.012_f64.max(pixel_m) {
+                            0.82
+                        } else if hh - bottom < 0.03 {
+                            0.7
+                        } else {
+                            0.95 + 0.1 * (tx::value_noise(u_m * 8.0, hh * 8.0, salt) - 0.5)
+                        };
+                        px.set(i, span.rgb, k);
+                    }
+                }
+                BoxStyle::HoseReel => {
+                    let r = half_m.min(tall / 2.0);
+                    let mid = bottom + tall / 2.0;
+                    for i in a..b {
+                        let k = tx::hose_reel(u_m, height(i, z_m) - mid, r).unwrap_or(0.6);
+                        px.set(i, span.rgb, k);
+                    }
+                }
+                BoxStyle::Paint => {
+                    for i in a..b {
+                        let hh = height(i, z_m);
+                        let n = tx::value_noise(u_m * 12.0, hh * 12.0, salt);
+                        px.set(i, span.rgb, 0.85 + 0.3 * n);
+                    }
+                }
+                BoxStyle::Jacket => {
+                    let fold = 0.88 + 0.12 * (u_m * 55.0).sin() as f32;
+                    let zip = u_m.abs() < 0.006_f64.max(pixel_m / 2.0);
+                    for i in a..b {
+                        let hh = height(i, z_m);
+                        let k = if top - hh < 0.07 {
+                            0.7
+                        } else if zip {
+                            0.45
+                        } else {
+                            fold * (0.92 + 0.16 * tx::value_noise(u_m * 6.0, hh * 3.0, salt))
+                        };
+                        px.set(i, span.rgb, k);
+                    }
+                }
+                BoxStyle::Pipe => {
+                    let along_u = half_m * 2.0 >= tall;
+                    for i in a..b {
+                        let hh = height(i, z_m);
+                        // Across the pipe: -1..1; the cylinder's shading.
+                        let (x, along) = if along_u {
+                            ((hh - bottom) / tall * 2.0 - 1.0, u_m)
+                        } else {
+                            (u_m / half_m, hh)
+                        };
+                        let round = (1.0 - x * x).max(0.0).sqrt();
+                        let flange = if along.rem_euclid(1.0) < 0.04 {
+                            0.75
+                        } else {
+                            1.0
+                        };
+                        let spec = (-((x + 0.35) / 0.15).powi(2)).exp() * 0.25;
+                        px.set(i, span.rgb, ((0.45 + 0.55 * round + spec) * flange) as f32);
+                    }
+                }
+                BoxStyle::Machine | BoxStyle::Plain => {
+                    for i in a..b {
+                        let k = tx::machine(u_m, half_m, height(i, z_m), bottom, pixel_m, salt);
+                        px.set(i, span.rgb, k);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A frame and what each pixel shows: 0 the room (walls, floor, ceiling),
+/// 1 + k the scene's box k. Boxes are numbered as the world lists them:
+/// obstacles, then distractors, then sensors (each with its cable and
+/// stud), then doors.
+#[derive(Debug, Clone)]
+pub struct LabelledFrame {
+    pub frame: CameraFrame,
+    pub object_px: Vec<u16>,
+}
+
+/// Motion blur: the shutter is open this long (indoor auto-exposure).
+const EXPOSURE_S: f64 = 1.0 / 60.0;
 
 impl Camera {
     pub fn new(
@@ -351,26 +612,82 @@ impl Camera {
             seed,
             schedule: Schedule::new(model.frame_rate_hz),
             latest: None,
+            latest_turn_rad_s: 0.0,
+            last_tick: None,
             noise,
             columns,
             floor_z_m,
             light_phase,
             strip_rgb: Vec::new(),
             strip_depth: Vec::new(),
+            strip_ids: Vec::new(),
         }
     }
 
     /// At every physics step: capture a frame if one falls due.
     pub fn tick(&mut self, now_s: f64, pose: Pose2) {
+        let rate = match self.last_tick {
+            Some((t, p)) if now_s > t => {
+                let d = (pose.theta_rad - p.theta_rad + std::f64::consts::PI).rem_euclid(TAU)
+                    - std::f64::consts::PI;
+                d / (now_s - t)
+            }
+            _ => 0.0,
+        };
+        self.last_tick = Some((now_s, pose));
         if self.schedule.due(now_s) {
             self.latest = Some(self.schedule.capture(now_s, pose));
+            self.latest_turn_rad_s = rate;
         }
     }
 
     /// The newest frame, once.
     pub fn take(&mut self, scene: &Scene) -> Option<CameraFrame> {
         let snap = self.latest.take()?;
-        Some(self.render(scene, &snap))
+        let turn = self.latest_turn_rad_s;
+        Some(self.render(scene, &snap, turn, None))
+    }
+
+    /// A frame from `pose` as frame number `index` would be, still, with
+    /// what each pixel shows.
+    pub fn labelled(&mut self, scene: &Scene, pose: Pose2, index: u64) -> LabelledFrame {
+        let snap = Snapshot {
+            index,
+            stamp_s: 0.0,
+            pose,
+        };
+        let mut ids = Vec::new();
+        let frame = self.render(scene, &snap, 0.0, Some(&mut ids));
+        LabelledFrame {
+            frame,
+            object_px: ids,
+        }
+    }
+
+    /// The pixels box `index` would cover from `pose` were nothing in front
+    /// of it (no wall, no other box): their count and bounding box.
+    pub fn footprint(&self, scene: &Scene, pose: Pose2, index: usize) -> (usize, Option<[u32; 4]>) {
+        let light = Lighting::new(self, pose, &mut StdRng::seed_from_u64(0));
+        let mut work = ColumnWork::default();
+        let (mut count, mut bbox): (usize, Option<[u32; 4]>) = (0, None);
+        for u in 0..self.model.width_px {
+            self.column_spans(scene, &light, u, &[index], &mut work, false);
+            let mut start = 0;
+            for s in &work.spans {
+                let (a, b) = (start, s.end.max(start));
+                start = b;
+                if s.id as usize != index + 1 || a == b {
+                    continue;
+                }
+                count += b - a;
+                let (x, y0, y1) = (u as u32, a as u32, b as u32 - 1);
+                bbox = Some(match bbox {
+                    None => [x, y0, x, y1],
+                    Some([l, t, r, bt]) => [l.min(x), t.min(y0), r.max(x), bt.max(y1)],
+                });
+            }
+        }
+        (count, bbox.map(|[l, t, r, b]| [l, t, r - l + 1, b - t + 1]))
     }
 
     fn depth_fraction(&self, z: f64) -> f32 {
@@ -384,7 +701,13 @@ impl Camera {
         (v - 0.5).ceil().clamp(0.0, self.model.height_px as f64) as usize
     }
 
-    fn render(&mut self, scene: &Scene, snap: &Snapshot) -> CameraFrame {
+    fn render(
+        &mut self,
+        scene: &Scene,
+        snap: &Snapshot,
+        turn_rad_s: f64,
+        ids_out: Option<&mut Vec<u16>>,
+    ) -> CameraFrame {
         let m = self.model;
         let (w, h) = (m.width_px, m.height_px);
         let mut rng = StdRng::seed_from_u64(snap.stream_seed(self.seed));
@@ -413,32 +736,68 @@ impl Camera {
 
         let mut rgb = vec![0u8; w * h * 3];
         let mut depth = vec![0f32; w * h];
+        let want_ids = ids_out.is_some();
+        let mut ids = if want_ids {
+            vec![0u16; w * h]
+        } else {
+            Vec::new()
+        };
         let mut strip_rgb = std::mem::take(&mut self.strip_rgb);
         let mut strip_depth = std::mem::take(&mut self.strip_depth);
+        let mut strip_ids = std::mem::take(&mut self.strip_ids);
         strip_rgb.resize(STRIP * h, 0);
         strip_depth.resize(STRIP * h, 0.0);
+        strip_ids.resize(STRIP * h, 0);
         let mut work = ColumnWork::default();
+        let mut px = Planar::default();
+        let salt = self.seed as u32 ^ (self.seed >> 32) as u32;
         // A strip of columns at a time, so the column buffers stay in the L1
         // cache while they are painted and copied out row-major.
         for u0 in (0..w).step_by(STRIP) {
             let u1 = (u0 + STRIP).min(w);
             for u in u0..u1 {
                 // Steps 1–3: the spans of rows the column shows.
-                self.column_spans(scene, &light, u, &visible, &mut work);
+                let geo = self.column_spans(scene, &light, u, &visible, &mut work, true);
                 let (colour, noise) = (next_window(), next_window());
                 let lane = (u - u0) * h..(u - u0 + 1) * h;
                 let column = Column {
                     rgb: &mut strip_rgb[lane.clone()],
-                    depth: &mut strip_depth[lane],
+                    depth: &mut strip_depth[lane.clone()],
+                    ids: &mut strip_ids[lane],
                     noise: &self.noise[colour..colour + h],
                     depth_noise: &self.noise[noise..noise + h],
                 };
-                column.paint(&work.spans, &rows.view(), &m, &self.params);
+                let geo = ColumnGeometry {
+                    shadows: &work.shadows,
+                    salt,
+                    ..geo
+                };
+                column.paint(
+                    &work.spans,
+                    &rows.view(),
+                    &geo,
+                    scene,
+                    &m,
+                    &self.params,
+                    &mut px,
+                );
             }
             copy_out(&strip_rgb, &strip_depth, h, w, u0..u1, &mut rgb, &mut depth);
+            if want_ids {
+                copy_ids(&strip_ids, h, w, u0..u1, &mut ids);
+            }
         }
         self.strip_rgb = strip_rgb;
         self.strip_depth = strip_depth;
+        self.strip_ids = strip_ids;
+        // Step 5: a turn smears the image sideways while the shutter is open.
+        let blur_px = (turn_rad_s.abs() * EXPOSURE_S * m.fx_px).round() as usize;
+        if blur_px >= 2 {
+            motion_blur(&mut rgb, w, blur_px);
+        }
+        if let Some(out) = ids_out {
+            *out = ids;
+        }
         CameraFrame {
             stamp_s: snap.stamp_s,
             width: w,
@@ -449,7 +808,8 @@ impl Camera {
     }
 
     /// Steps 1–3 for column `u`: cast its ray, lay out ceiling, wall and
-    /// floor, then the boxes in front of the wall, farthest first.
+    /// floor, then the boxes in front of the wall (and sensors' cables and
+    /// studs), farthest first. Without `walls`, only `visible` is drawn.
     fn column_spans(
         &self,
         scene: &Scene,
@@ -457,14 +817,17 @@ impl Camera {
         u: usize,
         visible: &[usize],
         work: &mut ColumnWork,
-    ) {
+        walls: bool,
+    ) -> ColumnGeometry<'static> {
+        use super::solid_box::BoxStyle;
+        use super::texture as tx;
         let m = &self.model;
         let h = m.height_px;
         let (fwd, left) = self.columns[u];
         let column_light = light.column(u, m.width_px);
         let lit = |rgb: [u8; 3], s: f64| {
             let s = s * column_light;
-            rgb.map(|c| (f64::from(c) * s) as f32)
+            [0, 1, 2].map(|c| (f64::from(rgb[c]) * s * light.gain[c]) as f32)
         };
         let flat = |z: f64| {
             let shown = if m.sees(z) { z as f32 } else { 0.0 };
@@ -476,18 +839,36 @@ impl Camera {
         let (c, s) = light.forward;
         let dir = (c * fwd - s * left, s * fwd + c * left);
         let reach = self.params.render_max_m;
-        let wall = scene.column(light.lens, dir, reach, visible, &mut work.boxes);
+        let wall = if walls {
+            scene.column(light.lens, dir, reach, visible, &mut work.boxes)
+        } else {
+            work.boxes.clear();
+            for &index in visible {
+                if let Some(crossing) = scene
+                    .boxes()
+                    .get(index)
+                    .and_then(|b| b.cross(light.lens, dir, reach))
+                {
+                    work.boxes.push(ColumnBox { crossing, index });
+                }
+            }
+            None
+        };
 
         // Step 2: ceiling, wall, floor.
         let ceiling = Span {
             end: 0,
             rgb: lit(self.params.ceiling_rgb, 1.0),
             depth: DepthOf::None,
+            look: Look::Flat,
+            id: 0,
         };
         let floor = Span {
             end: h,
             rgb: lit(self.params.floor_rgb, 1.0),
             depth: DepthOf::Floor,
+            look: Look::Floor,
+            id: 0,
         };
         let list = &mut work.spans;
         list.clear();
@@ -498,6 +879,17 @@ impl Camera {
                 let top = rows(scene.wall_height_m, z);
                 let foot = rows(0.0, z).max(top);
                 let face = light.shade(hit.normal) * light.dim(hit.t_m);
+                let (x, y) = (
+                    light.lens.0 + hit.t_m * dir.0,
+                    light.lens.1 + hit.t_m * dir.1,
+                );
+                // Along the wall, offset by which way it faces so the two
+                // sides of a wall differ.
+                let s_m = if hit.normal.0.abs() > 0.5 {
+                    y + 37.0 * hit.normal.0
+                } else {
+                    x + 53.0 * hit.normal.1
+                };
                 list.push(Span {
                     end: top,
                     ..ceiling
@@ -506,6 +898,8 @@ impl Camera {
                     end: foot,
                     rgb: lit(self.params.wall_rgb, face),
                     depth: flat(z),
+                    look: Look::Wall { s_m, z_m: z },
+                    id: 0,
                 });
             }
             None => list.push(Span {
@@ -515,44 +909,231 @@ impl Camera {
         }
         list.push(floor);
 
-        // Step 3: boxes, farthest first, each its front face and its top
-        // (below the camera) or bottom (above it).
+        // Sensors' cables and studs hang in the plane of their front face:
+        // items to paint among the boxes, by distance.
         let boxes = scene.boxes();
-        work.boxes
-            .sort_by(|a, b| b.crossing.t_in_m.total_cmp(&a.crossing.t_in_m));
+        work.items.clear();
         for cb in &work.boxes {
-            let Some(b) = boxes.get(cb.index) else {
+            work.items.push(Item::Box(*cb));
+        }
+        for &index in visible {
+            let Some(b) = boxes.get(index) else { continue };
+            if b.style != BoxStyle::Sensor {
                 continue;
+            }
+            let n = b.front_normal();
+            let across = dir.0 * n.0 + dir.1 * n.1;
+            if across > -1e-3 {
+                continue;
+            }
+            // The front plane: through the centre pushed out by half the depth.
+            let (fx, fy) = (
+                b.centre_x_m + n.0 * b.half_x_m(),
+                b.centre_y_m + n.1 * b.half_x_m(),
+            );
+            let t = ((fx - light.lens.0) * n.0 + (fy - light.lens.1) * n.1) / across;
+            if t <= 0.0 || t >= wall_t {
+                continue;
+            }
+            let (x, y) = (light.lens.0 + t * dir.0, light.lens.1 + t * dir.1);
+            let (u_m, _) = b.across_face(x, y, n);
+            if u_m.abs() < 0.08 {
+                work.items.push(Item::Hanging { index, t_m: t, u_m });
+            }
+        }
+        work.items.sort_by(|a, b| b.t_m().total_cmp(&a.t_m()));
+
+        // Step 3: boxes, farthest first, each its front face and its top
+        // (below the camera) or bottom (above it); cables and studs.
+        work.shadows.clear();
+        for item in &work.items {
+            let (cb, b) = match *item {
+                Item::Box(cb) => match boxes.get(cb.index) {
+                    Some(b) => (cb, b),
+                    None => continue,
+                },
+                Item::Hanging { index, t_m, u_m } => {
+                    let Some(b) = boxes.get(index) else { continue };
+                    let z = (t_m * fwd).max(1e-3);
+                    let dimmed = light.dim(t_m);
+                    let id = index as u16 + 1;
+                    // The stud: a metal post from the housing's top,
+                    // rounded (brighter in its middle).
+                    if u_m.abs() < tx::STUD_HALF_W_M {
+                        let x = u_m / tx::STUD_HALF_W_M;
+                        let k = (0.6 + 0.5 * (1.0 - x * x)) * dimmed;
+                        let stud = Span {
+                            end: 0,
+                            rgb: lit([150, 152, 158], k),
+                            depth: flat(z),
+                            look: Look::Flat,
+                            id,
+                        };
+                        let (from, to) = (rows(b.top_m + tx::STUD_LENGTH_M, z), rows(b.top_m, z));
+                        overlay(&mut work.spans, &mut work.tmp, from, to, stud);
+                    }
+                    // The cable: the rows of this column within its width.
+                    let salt = index as u32;
+                    let cable = Span {
+                        end: 0,
+                        rgb: lit([38, 38, 42], dimmed),
+                        depth: flat(z),
+                        look: Look::Flat,
+                        id,
+                    };
+                    let (first, last) = (
+                        rows(b.bottom_m, z),
+                        rows(b.bottom_m - tx::CABLE_LENGTH_M, z),
+                    );
+                    let mut run: Option<usize> = None;
+                    for i in first..=last.min(h) {
+                        let inside = i < last.min(h) && {
+                            let drop = b.bottom_m
+                                - (m.height_m - (i as f64 + 0.5 - m.cy_px) * z / m.fy_px);
+                            let w = tx::CABLE_HALF_W_M.max(0.6 * z / m.fy_px);
+                            (u_m - tx::cable_u(drop, salt)).abs() < w
+                        };
+                        match (inside, run) {
+                            (true, None) => run = Some(i),
+                            (false, Some(r0)) => {
+                                overlay(&mut work.spans, &mut work.tmp, r0, i, cable);
+                                run = None;
+                            }
+                            _ => {}
+                        }
+                    }
+                    continue;
+                }
             };
+            let list = &mut work.spans;
             let c = cb.crossing;
             let z_in = (c.t_in_m * fwd).max(1e-3);
             let z_out = (c.t_out_m.min(wall_t) * fwd).max(z_in);
             let dimmed = light.dim(c.t_in_m);
+            let (x, y) = (
+                light.lens.0 + c.t_in_m * dir.0,
+                light.lens.1 + c.t_in_m * dir.1,
+            );
+            let (u_m, half_m) = b.across_face(x, y, c.normal);
+            let facing = -(dir.0 * c.normal.0 + dir.1 * c.normal.1);
+            // Shapes that are not boxes: what they leave of the box's
+            // height at this column, above and below.
+            let tall = b.top_m - b.bottom_m;
+            let (inset_top, inset_bottom) = match b.style {
+                BoxStyle::Sensor => {
+                    let i = tx::corner_inset(u_m, half_m, tx::SENSOR_CORNER_M);
+                    (i, i)
+                }
+                BoxStyle::HoseReel => {
+                    let r = half_m.min(tall / 2.0);
+                    let i = tall / 2.0 - (r * r - u_m * u_m).max(0.0).sqrt();
+                    (i, i)
+                }
+                BoxStyle::Paint => {
+                    let salt = index_salt(cb.index);
+                    let edge = |k: u32| {
+                        f64::from(tx::value_noise(u_m * 9.0, f64::from(k), salt)) * 0.3 * tall
+                    };
+                    let side = tx::corner_inset(u_m, half_m, half_m.min(tall) * 0.4);
+                    (edge(1) + side, edge(2) + side)
+                }
+                _ => (0.0, 0.0),
+            };
+            if inset_top + inset_bottom >= tall {
+                continue;
+            }
+            let (top_m, bottom_m) = (b.top_m - inset_top, b.bottom_m + inset_bottom);
+            let shade = match b.style {
+                BoxStyle::Sensor => dimmed,
+                _ => light.shade(c.normal) * dimmed,
+            };
+            let id = cb.index as u16 + 1;
             let face = Span {
                 end: 0,
-                rgb: lit(b.rgb, light.shade(c.normal) * dimmed),
+                rgb: lit(b.rgb, shade),
                 depth: flat(z_in),
+                look: Look::Face {
+                    index: cb.index as u16,
+                    u_m,
+                    half_m,
+                    z_m: z_in,
+                    facing,
+                    paper: lit([228, 226, 218], shade),
+                },
+                id,
             };
-            let (from, to) = (rows(b.top_m, z_in), rows(b.bottom_m, z_in));
+            let (from, to) = (rows(top_m, z_in), rows(bottom_m, z_in));
             overlay(list, &mut work.tmp, from, to, face);
-            if b.top_m < m.height_m {
+            let flat_top = !matches!(b.style, BoxStyle::HoseReel | BoxStyle::Paint);
+            if b.top_m < m.height_m && flat_top {
+                // A bin's top is its dark opening.
+                let k = if b.style == BoxStyle::Bin { 0.35 } else { 1.1 };
                 let top = Span {
                     end: 0,
-                    rgb: lit(b.rgb, 1.1 * dimmed),
-                    depth: DepthOf::Plane(b.top_m),
+                    rgb: lit(b.rgb, k * dimmed),
+                    depth: DepthOf::Plane(top_m),
+                    look: Look::Flat,
+                    id,
                 };
-                let (from, to) = (rows(b.top_m, z_out), rows(b.top_m, z_in));
+                let (from, to) = (rows(top_m, z_out), rows(top_m, z_in));
                 overlay(list, &mut work.tmp, from, to, top);
             }
-            if b.bottom_m > m.height_m {
+            if b.bottom_m > m.height_m && flat_top {
                 let bottom = Span {
                     end: 0,
                     rgb: lit(b.rgb, 0.7 * dimmed),
-                    depth: DepthOf::Plane(b.bottom_m),
+                    depth: DepthOf::Plane(bottom_m),
+                    look: Look::Flat,
+                    id,
                 };
-                let (from, to) = (rows(b.bottom_m, z_in), rows(b.bottom_m, z_out));
+                let (from, to) = (rows(bottom_m, z_in), rows(bottom_m, z_out));
                 overlay(list, &mut work.tmp, from, to, bottom);
             }
+        }
+        // Boxes standing on the floor shade it near their foot.
+        if walls {
+            for &index in visible {
+                let Some(b) = boxes.get(index) else { continue };
+                if b.bottom_m > 0.05 || b.style == BoxStyle::Sensor {
+                    continue;
+                }
+                if let Some(c) = b.cross_grown(light.lens, dir, wall_t, tx::SHADOW_REACH_M) {
+                    work.shadows.push((index, c.t_in_m, c.t_out_m));
+                }
+            }
+        }
+        ColumnGeometry {
+            lens: light.lens,
+            dir,
+            fwd,
+            shadows: &[],
+            wall: wall.map(|w| (w.t_m, w.normal)),
+            salt: 0,
+        }
+    }
+}
+
+fn index_salt(index: usize) -> u32 {
+    (index as u32).wrapping_mul(0x9E37_79B9) ^ 0x5bd1_e995
+}
+
+/// Something a column paints among the boxes, by its distance.
+#[derive(Debug, Clone, Copy)]
+enum Item {
+    Box(ColumnBox),
+    /// A sensor's cable and stud, `u_m` across its front plane at `t_m`.
+    Hanging {
+        index: usize,
+        t_m: f64,
+        u_m: f64,
+    },
+}
+
+impl Item {
+    fn t_m(&self) -> f64 {
+        match self {
+            Item::Box(b) => b.crossing.t_in_m,
+            Item::Hanging { t_m, .. } => *t_m,
         }
     }
 }
@@ -561,12 +1142,34 @@ impl Camera {
 #[derive(Default)]
 struct ColumnWork {
     boxes: Vec<ColumnBox>,
+    items: Vec<Item>,
     spans: Vec<Span>,
     tmp: Vec<Span>,
+    shadows: Vec<(usize, f64, f64)>,
+}
+
+/// A horizontal box blur of `k` pixels over every row (a turn's smear).
+fn motion_blur(rgb: &mut [u8], w: usize, k: usize) {
+    let k = k.clamp(1, w.max(1));
+    let mut prefix = vec![0u32; w + 1];
+    for line in rgb.chunks_exact_mut(w * 3) {
+        for c in 0..3 {
+            for x in 0..w {
+                prefix[x + 1] = prefix[x] + u32::from(line[x * 3 + c]);
+            }
+            for x in 0..w {
+                // The window of k pixels round x, kept inside the row.
+                let lo = x.saturating_sub(k / 2).min(w - k);
+                let sum = prefix[lo + k] - prefix[lo];
+                line[x * 3 + c] = ((sum + k as u32 / 2) / k as u32) as u8;
+            }
+        }
+    }
 }
 
 /// A frame's lighting (step 4): where the lens is and looks, a brightness,
-/// a gradient across and down the image, face shading and distance dimming.
+/// a gradient across and down the image, a vignette, the exposure and white
+/// balance, face shading and distance dimming.
 struct Lighting {
     lens: (f64, f64),
     /// Unit vector of the optical axis in the floor plan.
@@ -576,7 +1179,12 @@ struct Lighting {
     down: f64,
     light_dir: (f64, f64),
     dimming_per_m: f64,
+    /// Per channel: auto-exposure times white balance, drawn per frame.
+    gain: [f64; 3],
 }
+
+/// Darkening in the image corners (vignette), at the far corner.
+const VIGNETTE: f64 = 0.22;
 
 impl Lighting {
     fn new(camera: &Camera, pose: Pose2, rng: &mut StdRng) -> Lighting {
@@ -588,6 +1196,9 @@ impl Lighting {
         let k = TAU / camera.params.light_pattern_period_m;
         let pattern = (k * lens.0 + phase[0]).sin() * (k * lens.1 + phase[1]).sin();
         let flicker: f64 = rng.random_range(-1.0..1.0);
+        // Auto-exposure hunts a little; white balance drifts warm or cool.
+        let exposure = 1.0 + 0.3 * f * rng.random_range(-1.0..1.0);
+        let warm = 0.15 * f * rng.random_range(-1.0..1.0);
         Lighting {
             lens,
             forward: (cos, sin),
@@ -596,17 +1207,22 @@ impl Lighting {
             down: f / 4.0,
             light_dir: (phase[2].cos(), phase[2].sin()),
             dimming_per_m: camera.params.distance_dimming_per_m,
+            gain: [exposure * (1.0 + warm), exposure, exposure * (1.0 - warm)],
         }
     }
 
-    /// Brightness times the gradient across, for column `u` of `width`.
+    /// Brightness times the gradient across and the vignette, for column
+    /// `u` of `width`.
     fn column(&self, u: usize, width: usize) -> f64 {
-        self.brightness * (1.0 + self.across * (2.0 * (u as f64 + 0.5) / width as f64 - 1.0))
+        let x = 2.0 * (u as f64 + 0.5) / width as f64 - 1.0;
+        self.brightness * (1.0 + self.across * x) * (1.0 - VIGNETTE * 0.5 * x * x)
     }
 
-    /// The gradient down, for row `i` of `height` (brighter at the top).
+    /// The gradient down and the vignette, for row `i` of `height`
+    /// (brighter at the top).
     fn row(&self, i: usize, height: usize) -> f64 {
-        1.0 + self.down * (1.0 - 2.0 * (i as f64 + 0.5) / height as f64)
+        let y = 1.0 - 2.0 * (i as f64 + 0.5) / height as f64;
+        (1.0 + self.down * y) * (1.0 - VIGNETTE * 0.5 * y * y)
     }
 
     /// A vertical face with this outward normal.
@@ -622,7 +1238,8 @@ impl Lighting {
 /// The per-row tables of a frame.
 struct RowTables {
     light: Vec<f32>,
-    floor_light: Vec<f32>,
+    floor_z: Vec<f64>,
+    floor_dim: Vec<f32>,
     floor_depth: Vec<f32>,
     floor_frac: Vec<f32>,
     pixel_noise: f32,
@@ -634,9 +1251,8 @@ impl RowTables {
         let h = m.height_px;
         RowTables {
             light: (0..h).map(|i| light.row(i, h) as f32).collect(),
-            floor_light: (0..h)
-                .map(|i| (light.row(i, h) * light.dim(z[i])) as f32)
-                .collect(),
+            floor_z: z.clone(),
+            floor_dim: z.iter().map(|&z| light.dim(z) as f32).collect(),
             floor_depth: z
                 .iter()
                 .map(|&z| if m.sees(z) { z as f32 } else { 0.0 })
@@ -649,10 +1265,22 @@ impl RowTables {
     fn view(&self) -> Rows<'_> {
         Rows {
             light: &self.light,
-            floor_light: &self.floor_light,
+            floor_z: &self.floor_z,
+            floor_dim: &self.floor_dim,
             floor_depth: &self.floor_depth,
             floor_frac: &self.floor_frac,
             pixel_noise: self.pixel_noise,
+        }
+    }
+}
+
+/// Copy the strip's object ids (column-major) into the row-major frame.
+fn copy_ids(strip: &[u16], h: usize, w: usize, cols: std::ops::Range<usize>, ids: &mut [u16]) {
+    for (j, c) in strip.chunks_exact(h).take(cols.len()).enumerate() {
+        for (i, &id) in c.iter().enumerate() {
+            if let Some(o) = ids.get_mut(i * w + cols.start + j) {
+                *o = id;
+            }
         }
     }
 }

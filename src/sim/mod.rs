@@ -39,10 +39,11 @@ mod scene;
 mod simulator;
 mod snapshot;
 mod solid_box;
+mod texture;
 mod validate;
 mod wheel;
 
-pub use camera::{CameraModel, CameraParams};
+pub use camera::{CameraModel, CameraParams, LabelledFrame};
 pub use drive::DriveParams;
 pub use error::SimError;
 pub use lidar::LidarParams;

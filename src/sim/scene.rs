@@ -27,7 +27,7 @@
 
 use super::error::SimError;
 use super::layout::{Layout, WallHit};
-use super::solid_box::{BoxCrossing, BoxKind, SolidBox};
+use super::solid_box::{BoxCrossing, BoxKind, BoxStyle, SolidBox};
 use crate::map::Map;
 use crate::world::World;
 
@@ -120,7 +120,7 @@ impl Scene {
                     BoxKind::Distractor => p.distractor_rgb,
                     _ => p.obstacle_rgb,
                 };
-                boxes.push(SolidBox::new(
+                let solid = SolidBox::new(
                     kind,
                     (b.x_m, b.y_m),
                     (b.width_m, b.depth_m),
@@ -128,7 +128,11 @@ impl Scene {
                     b.z_m,
                     b.height_m,
                     b.color_rgb.unwrap_or(default_rgb),
-                ));
+                );
+                boxes.push(match kind {
+                    BoxKind::Distractor => solid.with_style(BoxStyle::of_distractor(&b.name)),
+                    _ => solid,
+                });
                 box_names.push(format!("box `{}`", b.name));
             }
         }

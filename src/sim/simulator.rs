@@ -22,7 +22,7 @@
 //! one seed per stream — slip, lidar, camera, radio — so turning the camera
 //! off does not change what the lidar sees.
 
-use super::camera::{Camera, CameraModel};
+use super::camera::{Camera, CameraModel, LabelledFrame};
 use super::drive::{Drive, DriveStart, wrap_angle};
 use super::error::SimError;
 use super::lidar::Lidar;
@@ -150,6 +150,20 @@ impl Sim {
             radio: Radio::new(world, &options.radio, radio_seed),
             slip_rng: StdRng::seed_from_u64(slip_seed),
         })
+    }
+
+    /// A still frame from `pose` as camera frame `index` would look, with
+    /// what each pixel shows ([`LabelledFrame`]); `None` without a camera.
+    /// The simulation itself does not move.
+    pub fn labelled_frame(&mut self, pose: Pose2, index: u64) -> Option<LabelledFrame> {
+        let camera = self.camera.as_mut()?;
+        Some(camera.labelled(&self.scene, pose, index))
+    }
+
+    /// How many pixels, and which box, box `index` (numbered as in
+    /// [`LabelledFrame`]) would cover from `pose` with nothing in front of it.
+    pub fn footprint(&self, pose: Pose2, index: usize) -> Option<(usize, Option<[u32; 4]>)> {
+        Some(self.camera.as_ref()?.footprint(&self.scene, pose, index))
     }
 
     /// The camera's intrinsics and mounting, for whoever reads its frames.

@@ -19,9 +19,53 @@ pub(crate) enum BoxKind {
     Door(usize),
 }
 
+/// How the camera draws a box: what it looks like, decided from its kind
+/// and (for distractors) from words in its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum BoxStyle {
+    /// Obstacles and doors: painted panels with seams and grime.
+    Machine,
+    /// The sensor housing: rounded, labelled, with a cable and a stud.
+    Sensor,
+    /// A bin: ribs, a rim, a dark opening.
+    Bin,
+    /// A hose reel: a round drum of coils.
+    HoseReel,
+    /// A patch of blue paint on a wall: a blotchy outline.
+    Paint,
+    /// A hanging jacket: folds and a zip.
+    Jacket,
+    /// A pipe: shaded as a cylinder along its long side, with flanges.
+    Pipe,
+    /// Anything else: plain with a little wear.
+    Plain,
+}
+
+impl BoxStyle {
+    /// A distractor's look from its name (`blue bin`, `hose reel`, …).
+    pub fn of_distractor(name: &str) -> BoxStyle {
+        let name = name.to_ascii_lowercase();
+        let has = |w: &str| name.contains(w);
+        if has("bin") || has("bucket") || has("crate") {
+            BoxStyle::Bin
+        } else if has("reel") {
+            BoxStyle::HoseReel
+        } else if has("paint") || has("patch") {
+            BoxStyle::Paint
+        } else if has("jacket") || has("coat") {
+            BoxStyle::Jacket
+        } else if has("pipe") || has("duct") {
+            BoxStyle::Pipe
+        } else {
+            BoxStyle::Plain
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SolidBox {
     pub kind: BoxKind,
+    pub style: BoxStyle,
     pub centre_x_m: f64,
     pub centre_y_m: f64,
     cos_yaw: f64,
@@ -58,6 +102,11 @@ impl SolidBox {
         let (sin_yaw, cos_yaw) = yaw_rad.sin_cos();
         SolidBox {
             kind,
+            style: match kind {
+                BoxKind::Sensor => BoxStyle::Sensor,
+                BoxKind::Distractor => BoxStyle::Plain,
+                _ => BoxStyle::Machine,
+            },
             centre_x_m: centre.0,
             centre_y_m: centre.1,
             cos_yaw,
@@ -68,6 +117,51 @@ impl SolidBox {
             top_m: bottom_m + height_m,
             rgb,
         }
+    }
+
+    pub fn with_style(self, style: BoxStyle) -> SolidBox {
+        SolidBox { style, ..self }
+    }
+
+    /// Where the point `(x, y)` on the face with outward `normal` lies
+    /// across it, seen from outside (right positive), and the face's half
+    /// width.
+    pub fn across_face(&self, x: f64, y: f64, normal: (f64, f64)) -> (f64, f64) {
+        let (dx, dy) = (x - self.centre_x_m, y - self.centre_y_m);
+        let across = -normal.1 * dx + normal.0 * dy;
+        let local_nx = self.cos_yaw * normal.0 + self.sin_yaw * normal.1;
+        let half = if local_nx.abs() > 0.5 {
+            self.half_y_m
+        } else {
+            self.half_x_m
+        };
+        (across, half)
+    }
+
+    /// The outward normal of the box's own +x face (a sensor's front).
+    pub fn front_normal(&self) -> (f64, f64) {
+        (self.cos_yaw, self.sin_yaw)
+    }
+
+    /// Half the box's extent along its own x axis (a sensor's depth).
+    pub fn half_x_m(&self) -> f64 {
+        self.half_x_m
+    }
+
+    /// The ray crossing of the box grown by `margin_m` on every side.
+    pub fn cross_grown(
+        &self,
+        origin: (f64, f64),
+        dir: (f64, f64),
+        max_t_m: f64,
+        margin_m: f64,
+    ) -> Option<BoxCrossing> {
+        SolidBox {
+            half_x_m: self.half_x_m + margin_m,
+            half_y_m: self.half_y_m + margin_m,
+            ..self.clone()
+        }
+        .cross(origin, dir, max_t_m)
     }
 
     /// Into the box frame.
