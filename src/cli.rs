@@ -172,6 +172,33 @@ enum VisionCommand {
         #[arg(long, value_name = "OUT")]
         png: PathBuf,
     },
+    /// Build a training set for stage two: stage-one crops of simulated
+    /// frames (random worlds), or of labelled photos with --from.
+    Dataset {
+        /// Where to write crops/, manifest.jsonl and frames.jsonl.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Random worlds to build.
+        #[arg(long, default_value_t = 40)]
+        worlds: u32,
+        /// Frames rendered in each world.
+        #[arg(long, default_value_t = 60)]
+        frames_per_world: u32,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Also write every frame to frames/.
+        #[arg(long)]
+        save_frames: bool,
+        /// Also write this many sensors cut out with an alpha mask to cutouts/.
+        #[arg(long, default_value_t = 0, value_name = "K")]
+        cutouts: u32,
+        /// Labelled photos (PNG/JPEG with YOLO .txt or Pascal VOC .xml beside them) instead of simulated worlds.
+        #[arg(long, value_name = "DIR_IN")]
+        from: Option<PathBuf>,
+        /// With --from: put every image in this split (default: by a hash of its name).
+        #[arg(long, value_parser = ["train", "val", "test"])]
+        split: Option<String>,
+    },
     /// List the blue regions of sensor size (the neural stage is not available yet).
     Detect {
         image: PathBuf,
@@ -269,6 +296,29 @@ pub fn main() -> ExitCode {
         Command::Vision {
             command: VisionCommand::Frame { world, pose, png },
         } => crate::cmd::vision::frame_cmd(&world, pose, &png),
+        Command::Vision {
+            command:
+                VisionCommand::Dataset {
+                    out,
+                    worlds,
+                    frames_per_world,
+                    seed,
+                    save_frames,
+                    cutouts,
+                    from,
+                    split,
+                },
+        } => match from {
+            Some(from) => crate::cmd::dataset::from_photos(&from, &out, split.as_deref()),
+            None => crate::cmd::dataset::simulated(&crate::cmd::dataset::SimSpec {
+                out,
+                worlds,
+                frames_per_world,
+                seed,
+                save_frames,
+                cutouts,
+            }),
+        },
         Command::Vision {
             command: VisionCommand::Detect { image, json, robot },
         } => crate::cmd::vision::detect_cmd(&image, json, robot.as_deref()),

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod check;
 pub mod coverage;
+pub mod dataset;
 pub mod exec;
 pub mod fmt;
 pub mod graph;

@@ -23,7 +23,7 @@ fn load_profile(robot: Option<&Path>) -> Result<RobotProfile, Outcome> {
 
 /// Read an image file as RGB; a missing file is an I/O error (2), one that
 /// does not decode is invalid input (1).
-fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
+pub(crate) fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
     let meta = std::fs::metadata(path).map_err(|e| {
         eprintln!("error: {}: {}", path.display(), crate::yaml::io_reason(&e));
         Outcome::IoError
@@ -59,7 +59,7 @@ fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
 }
 
 /// Encode as PNG and write atomically; errors are reported here.
-fn write_png(img: &image::DynamicImage, path: &Path) -> Result<(), Outcome> {
+pub(crate) fn write_png(img: &image::DynamicImage, path: &Path) -> Result<(), Outcome> {
     let mut bytes = Vec::new();
     if let Err(e) = img.write_to(
         &mut std::io::Cursor::new(&mut bytes),
