@@ -135,11 +135,12 @@ fn frame_renders_what_the_camera_sees_and_segment_writes_the_mask() {
         frame.to_str().unwrap(),
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    // Deterministic: the same frame as the fixture.
+    // Deterministic: the same frame as the fixture. (`plant-pump-1.png`,
+    // which the OpenCV references were made from, is the flat renderer's.)
     assert_eq!(
         image::open(&frame).unwrap().to_rgb8(),
-        rgb("plant-pump-1"),
-        "the renderer changed: rerun scripts/vision_reference.py after `rover vision frame`"
+        rgb("plant-pump-1-textured"),
+        "the renderer changed: write the fixture again with `rover vision frame`"
     );
     let mask = dir.join("m.png");
     let r = rover(&[
@@ -150,7 +151,7 @@ fn frame_renders_what_the_camera_sees_and_segment_writes_the_mask() {
         mask.to_str().unwrap(),
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert!(r.stdout.contains("4910 of 307200 pixels"), "{}", r.stdout);
+    assert!(r.stdout.contains("4822 of 307200 pixels"), "{}", r.stdout);
 }
 
 #[test]

@@ -374,14 +374,23 @@ fn build_world(seed: u64) -> RandomWorld {
             ..Noise::default()
         },
     };
-    RandomWorld {
+    let mut room = RandomWorld {
         world,
         layout,
         kinds,
         targets,
         room_m: (rw, rd),
         sensors_from,
+    };
+    // The simulator needs a start on free floor: the first free point of a
+    // coarse grid (a room has one: machines stand 0.6 m off the walls).
+    let spots = (1..40)
+        .flat_map(|i| (1..40).map(move |j| (rw * f64::from(i) / 40.0, rd * f64::from(j) / 40.0)));
+    if let Some((x, y)) = spots.into_iter().find(|&(x, y)| free(&room, x, y)) {
+        room.world.start.x_m = x;
+        room.world.start.y_m = y;
     }
+    room
 }
 
 /// A pose where the robot fits: in the room, off every box.
