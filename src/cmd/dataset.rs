@@ -170,6 +170,9 @@ fn r2(x: f64) -> f64 {
     (x * 100.0).round() / 100.0
 }
 
+/// A point to look at (x, y, height) and the way its face looks.
+type Target = ((f64, f64, f64), (f64, f64));
+
 /// A random room: its layout, its world, and what each scene box is.
 struct RandomWorld {
     world: World,
@@ -177,7 +180,7 @@ struct RandomWorld {
     /// Per scene box (obstacles, distractors, sensors): its kind and a
     /// point to look at with the way its face looks (for poses).
     kinds: Vec<Kind>,
-    targets: Vec<((f64, f64, f64), (f64, f64))>,
+    targets: Vec<Target>,
     room_m: (f64, f64),
     sensors_from: usize,
 }
@@ -422,7 +425,7 @@ fn pick_pose(rw: &RandomWorld, rng: &mut StdRng) -> Pose2 {
                 return Pose2 {
                     x_m: x,
                     y_m: y,
-                    theta_rad: rng.random_range(-3.14..3.14),
+                    theta_rad: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
                 };
             }
             continue;
@@ -447,7 +450,7 @@ fn pick_pose(rw: &RandomWorld, rng: &mut StdRng) -> Pose2 {
     Pose2 {
         x_m: w / 2.0,
         y_m: d / 2.0,
-        theta_rad: rng.random_range(-3.14..3.14),
+        theta_rad: rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
     }
 }
 

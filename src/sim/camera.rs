@@ -340,6 +340,7 @@ struct ColumnGeometry<'a> {
 impl Column<'_> {
     /// Paint the spans, top to bottom: colours per span or per row from
     /// its texture, then light and noise over the whole column at once.
+    #[allow(clippy::too_many_arguments)]
     fn paint(
         self,
         spans: &[Span],

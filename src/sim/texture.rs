@@ -183,7 +183,7 @@ pub fn sensor_face(
         let in_line = (v - LABEL_V_M.0).rem_euclid(PRINT_PITCH_M) > 0.45 * PRINT_PITCH_M;
         let ends = -LABEL_HALF_W_M + 0.004 + f64::from(cell_random(line, 3, salt)) * 0.04;
         let margin = u > -LABEL_HALF_W_M + 0.004 && u < ends;
-        let dark = in_line && margin && line >= 0 && line < 4;
+        let dark = in_line && margin && (0..4).contains(&line);
         return SensorPixel::Label(if dark { 0.25 } else { 0.95 });
     }
     // Shading: darker when seen at an angle, a bevel at the edges, and a
