@@ -171,6 +171,9 @@ enum VisionCommand {
         pose: (f64, f64, f64),
         #[arg(long, value_name = "OUT")]
         png: PathBuf,
+        /// Also write the depth image: 16-bit PNG in millimetres, 0 = no return (as the RealSense).
+        #[arg(long, value_name = "OUT")]
+        depth: Option<PathBuf>,
     },
     /// Build a training set for stage two: stage-one crops of simulated
     /// frames (random worlds), or of labelled photos with --from.
@@ -199,9 +202,19 @@ enum VisionCommand {
         #[arg(long, value_parser = ["train", "val", "test"])]
         split: Option<String>,
     },
-    /// List the blue regions of sensor size (the neural stage is not available yet).
+    /// Find the sensors in an image with the profile's detector: boxes,
+    /// scores and, with a depth image, positions in the robot frame.
     Detect {
         image: PathBuf,
+        /// The aligned depth image: 16-bit PNG in millimetres (`rover vision frame --depth`).
+        #[arg(long, value_name = "DEPTH.png")]
+        depth: Option<PathBuf>,
+        /// Draw the candidates (green: sensor, red: rejected) over the image.
+        #[arg(long, value_name = "OUT")]
+        png: Option<PathBuf>,
+        /// Use this detector instead of the profile's (`hsv` or `mobilenet`).
+        #[arg(long, value_name = "NAME")]
+        detector: Option<String>,
         #[arg(long)]
         json: bool,
         /// A robot profile (YAML); default: the seed robot.
@@ -294,8 +307,14 @@ pub fn main() -> ExitCode {
             command: VisionCommand::Segment { image, png, robot },
         } => crate::cmd::vision::segment_cmd(&image, &png, robot.as_deref()),
         Command::Vision {
-            command: VisionCommand::Frame { world, pose, png },
-        } => crate::cmd::vision::frame_cmd(&world, pose, &png),
+            command:
+                VisionCommand::Frame {
+                    world,
+                    pose,
+                    png,
+                    depth,
+                },
+        } => crate::cmd::vision::frame_cmd(&world, pose, &png, depth.as_deref()),
         Command::Vision {
             command:
                 VisionCommand::Dataset {
@@ -320,8 +339,23 @@ pub fn main() -> ExitCode {
             }),
         },
         Command::Vision {
-            command: VisionCommand::Detect { image, json, robot },
-        } => crate::cmd::vision::detect_cmd(&image, json, robot.as_deref()),
+            command:
+                VisionCommand::Detect {
+                    image,
+                    depth,
+                    png,
+                    detector,
+                    json,
+                    robot,
+                },
+        } => crate::cmd::vision::detect_cmd(&crate::cmd::vision::DetectArgs {
+            image,
+            depth,
+            png,
+            detector,
+            json,
+            robot,
+        }),
         Command::Bench { missions } => crate::cmd::bench::run(&missions),
         Command::Plan {
             scen: Some(scen),

@@ -99,18 +99,20 @@ fn detect_finds_the_sensor_and_the_bin_alike_and_nothing_in_the_coffee() {
         "vision",
         "detect",
         "--json",
+        "--detector",
+        "hsv",
         fixture("plant-pump-1.png").to_str().unwrap(),
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
-    let boxes: Vec<_> = v["regions"]
+    let boxes: Vec<_> = v["candidates"]
         .as_array()
         .unwrap()
         .iter()
         .map(|r| r["box_px"].clone())
         .collect();
     // pump-1 straight ahead, and the blue bin at the left edge: stage one
-    // cannot tell them apart (the neural stage is the vision issue).
+    // cannot tell them apart (stage two, `mobilenet`, can).
     assert_eq!(boxes.len(), 2, "{boxes:?}");
     assert!(
         boxes.contains(&serde_json::json!([310, 144, 20, 23])),
@@ -118,7 +120,7 @@ fn detect_finds_the_sensor_and_the_bin_alike_and_nothing_in_the_coffee() {
     );
     let r = rover(&["vision", "detect", fixture("coffee.png").to_str().unwrap()]);
     assert_eq!(r.code, 0);
-    assert!(r.stdout.contains(": 0 blue regions"), "{}", r.stdout);
+    assert!(r.stdout.contains("among 0 blue regions"), "{}", r.stdout);
 }
 
 #[test]
@@ -190,4 +192,132 @@ fn bad_images_are_clear_errors() {
         "x.png",
     ]);
     assert_eq!(r.code, 2, "{}", r.stderr);
+}
+
+/// A folder where `rover vision detect --detector mobilenet` finds this
+/// model (and card) as `models/sensor-detector.onnx`.
+fn model_workspace(name: &str, model: Option<&str>, card: bool) -> std::path::PathBuf {
+    let dir = temp_dir(name);
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    if let Some(m) = model {
+        let from = fixture(&format!("models/{m}.onnx"));
+        std::fs::copy(&from, dir.join("models/sensor-detector.onnx")).unwrap();
+        if card {
+            std::fs::copy(
+                from.with_extension("json"),
+                dir.join("models/sensor-detector.json"),
+            )
+            .unwrap();
+        }
+    }
+    dir
+}
+
+#[test]
+fn bad_models_and_a_missing_runtime_are_clear_errors() {
+    let image = fixture("plant-pump-1.png");
+    let args = [
+        "vision",
+        "detect",
+        image.to_str().unwrap(),
+        "--detector",
+        "mobilenet",
+    ];
+    for (name, model, card, expect) in [
+        ("no-model", None, false, "sensor-detector.onnx is missing"),
+        (
+            "corrupt",
+            Some("corrupt"),
+            true,
+            "is not a usable ONNX model",
+        ),
+        (
+            "wrong-input",
+            Some("wrong-input"),
+            true,
+            "rover feeds float32 [N, 3, 64, 64] crops",
+        ),
+        (
+            "no-card",
+            Some("wrong-input"),
+            false,
+            "cannot read the model card",
+        ),
+    ] {
+        let dir = model_workspace(&format!("vision-model-{name}"), model, card);
+        let r = rover_in(&dir, &args);
+        assert_eq!(r.code, 1, "{name}: {}", r.stderr);
+        assert!(r.stderr.contains(expect), "{name}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{name}: {}", r.stderr);
+    }
+    // The runtime library: a wrong ORT_DYLIB_PATH says what to install.
+    let dir = model_workspace("vision-model-no-ort", Some("wrong-input"), true);
+    let r = rover_env(
+        &dir,
+        &args,
+        &[("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so")],
+    );
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("pip install --no-deps --target .ort onnxruntime==1.31.1"),
+        "{}",
+        r.stderr
+    );
+    // A module that cannot start stops `rover exec` before the robot moves (tests/modules.rs).
+}
+
+#[test]
+fn depth_must_match_the_colour_image() {
+    let dir = temp_dir("vision-depth");
+    let (png, depth) = (dir.join("f.png"), dir.join("d.png"));
+    let r = rover(&[
+        "vision",
+        "frame",
+        "maps/plant.world.yaml",
+        "--pose",
+        "7.0,1.4,0",
+        "--png",
+        png.to_str().unwrap(),
+        "--depth",
+        depth.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // With depth, each candidate has a position: pump-1 is 0.97 m ahead of
+    // the lens at (7.0, 1.4), 0.5 m up.
+    let r = rover(&[
+        "vision",
+        "detect",
+        "--json",
+        "--detector",
+        "hsv",
+        png.to_str().unwrap(),
+        "--depth",
+        depth.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let ahead = v["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c["position_robot"]["forward_m"].as_f64())
+        .map(|f| (f - 0.97).abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(ahead < 0.05, "{v}");
+    // A depth image of another size, or with colour channels, is refused.
+    for (bad, expect) in [
+        (fixture("coffee.png"), "must be aligned and the same size"),
+        (png.clone(), "a depth image has one channel"),
+    ] {
+        let r = rover(&[
+            "vision",
+            "detect",
+            png.to_str().unwrap(),
+            "--depth",
+            bad.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, 1, "{}", r.stderr);
+        assert!(r.stderr.contains(expect), "{}", r.stderr);
+    }
 }

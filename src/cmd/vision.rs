@@ -1,12 +1,12 @@
-//! `rover vision segment|detect IMAGE`: the sensor-blue mask of a photo or
-//! a camera frame, and the blue regions the `hsv` stage finds in it. The
-//! neural second stage is not built yet; `detect` says so in its output.
+//! `rover vision segment|detect IMAGE` and `frame WORLD`: the sensor-blue
+//! mask of a photo or a camera frame, the sensors the detector finds in it,
+//! and what the simulated camera sees from a pose.
 
 use crate::exit::{Outcome, eprint_diags};
 use crate::files::write_atomically;
 use crate::profile::RobotProfile;
-use crate::vision::{blobs, segment};
-use std::path::Path;
+use crate::vision::segment;
+use std::path::{Path, PathBuf};
 
 /// Images bigger than this are not camera frames. Not in the seed.
 const MAX_IMAGE_BYTES: u64 = 64 << 20;
@@ -24,6 +24,11 @@ fn load_profile(robot: Option<&Path>) -> Result<RobotProfile, Outcome> {
 /// Read an image file as RGB; a missing file is an I/O error (2), one that
 /// does not decode is invalid input (1).
 pub(crate) fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
+    load_any_image(path).map(|i| i.to_rgb8())
+}
+
+/// Read an image file as it is (channels and depth kept).
+fn load_any_image(path: &Path) -> Result<image::DynamicImage, Outcome> {
     let meta = std::fs::metadata(path).map_err(|e| {
         eprintln!("error: {}: {}", path.display(), crate::yaml::io_reason(&e));
         Outcome::IoError
@@ -43,7 +48,7 @@ pub(crate) fn load_image(path: &Path) -> Result<image::RgbImage, Outcome> {
             Outcome::IoError
         })?;
     match reader.decode() {
-        Ok(img) if img.width() > 0 && img.height() > 0 => Ok(img.to_rgb8()),
+        Ok(img) if img.width() > 0 && img.height() > 0 => Ok(img),
         Ok(_) => {
             eprintln!("error: {}: the image has no pixels", path.display());
             Err(Outcome::Invalid)
@@ -99,43 +104,186 @@ pub fn segment_cmd(image: &Path, png: &Path, robot: Option<&Path>) -> Outcome {
     Outcome::Ok
 }
 
-pub fn detect_cmd(image: &Path, json: bool, robot: Option<&Path>) -> Outcome {
-    let (profile, img) = match (load_profile(robot), load_image(image)) {
+pub struct DetectArgs {
+    pub image: PathBuf,
+    pub depth: Option<PathBuf>,
+    pub png: Option<PathBuf>,
+    pub detector: Option<String>,
+    pub json: bool,
+    pub robot: Option<PathBuf>,
+}
+
+/// A 16-bit depth PNG in millimetres, as metres (0 = no return).
+fn load_depth(path: &Path, width: u32, height: u32) -> Result<Vec<f32>, Outcome> {
+    let img = load_any_image(path)?;
+    if img.width() != width || img.height() != height {
+        eprintln!(
+            "error: {}: the depth image is {} x {}, the colour image {width} x {height}; they must be aligned and the same size",
+            path.display(),
+            img.width(),
+            img.height()
+        );
+        return Err(Outcome::Invalid);
+    }
+    if !matches!(img.color(), image::ColorType::L16 | image::ColorType::L8) {
+        eprintln!(
+            "error: {}: a depth image has one channel (16-bit millimetres); this one is {:?}",
+            path.display(),
+            img.color()
+        );
+        return Err(Outcome::Invalid);
+    }
+    Ok(img
+        .to_luma16()
+        .pixels()
+        .map(|p| f32::from(p.0[0]) / 1000.0)
+        .collect())
+}
+
+/// `rover vision detect IMAGE`: the profile's detector (or `--detector`)
+/// on one image.
+pub fn detect_cmd(args: &DetectArgs) -> Outcome {
+    use crate::modules::DetectorKind;
+    let (profile, img) = match (load_profile(args.robot.as_deref()), load_image(&args.image)) {
         (Ok(p), Ok(i)) => (p, i),
         (Err(o), _) | (_, Err(o)) => return o,
     };
-    let mask = segment(&img, &profile.camera.sensor_hsv);
-    let found = blobs(&mask, profile.camera.min_blob_area_px);
-    if json {
-        let regions: Vec<_> = found
-            .iter()
-            .map(|b| serde_json::json!({ "box_px": b.box_px, "area_px": b.area_px }))
-            .collect();
+    let kind = match args.detector.as_deref() {
+        None => profile.module_set().detector,
+        Some(name) => match DetectorKind::from_name(name) {
+            Some(DetectorKind::None) | None => {
+                eprintln!("error: --detector {name}: choose `hsv` or `mobilenet`");
+                return Outcome::IoError;
+            }
+            Some(k) => k,
+        },
+    };
+    let (width, height) = img.dimensions();
+    let depth_m = match &args.depth {
+        Some(d) => match load_depth(d, width, height) {
+            Ok(v) => v,
+            Err(o) => return o,
+        },
+        None => Vec::new(),
+    };
+    let frame = crate::robot::CameraFrame {
+        stamp_s: 0.0,
+        width: width as usize,
+        height: height as usize,
+        rgb: img.into_raw(),
+        depth_m,
+    };
+    let camera = &profile.camera;
+    let stage_one = crate::modules::detector::HsvDetector {
+        range: camera.sensor_hsv,
+        min_area_px: camera.min_blob_area_px,
+        field_of_view_rad: camera.field_of_view_deg.to_radians(),
+    };
+    // Every candidate, with its score and whether it passes.
+    let (candidates, threshold) = match kind {
+        DetectorKind::Mobilenet => {
+            let mut d =
+                match crate::modules::detector::MobilenetDetector::start(camera, Path::new(".")) {
+                    Ok(d) => d,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return Outcome::Invalid;
+                    }
+                };
+            match d.scored(&frame) {
+                Ok(c) => (c, d.threshold),
+                Err(e) => {
+                    eprintln!("error: {}: {e}", args.image.display());
+                    return Outcome::Invalid;
+                }
+            }
+        }
+        _ => (stage_one.candidates(&frame), 0.0),
+    };
+    let geometry = crate::vision::geometry::CameraGeometry::from_profile(&profile);
+    let rows: Vec<serde_json::Value> = candidates
+        .iter()
+        .map(|c| {
+            let [x, y, w, h] = c.box_px.map(f64::from);
+            let at = c.range_m.map(|z| {
+                let (f, l, up) = geometry.to_robot(x + w / 2.0, y + h / 2.0, z);
+                serde_json::json!({ "forward_m": f, "left_m": l, "up_m": up })
+            });
+            serde_json::json!({
+                "box_px": c.box_px, "score": c.score, "sensor": c.score >= threshold,
+                "range_m": c.range_m, "position_robot": at,
+            })
+        })
+        .collect();
+    if let Some(out) = &args.png {
+        let mut canvas = image::RgbImage::from_raw(width, height, frame.rgb.clone())
+            .expect("the frame holds the image's own pixels");
+        for c in &candidates {
+            let colour = if c.score >= threshold {
+                image::Rgb([0, 220, 0])
+            } else {
+                image::Rgb([230, 0, 0])
+            };
+            let [x, y, w, h] = c.box_px;
+            let rect = imageproc::rect::Rect::at(x as i32 - 2, y as i32 - 2).of_size(w + 4, h + 4);
+            imageproc::drawing::draw_hollow_rect_mut(&mut canvas, rect, colour);
+        }
+        if let Err(o) = write_png(&image::DynamicImage::ImageRgb8(canvas), out) {
+            return o;
+        }
+    }
+    let sensors = rows.iter().filter(|r| r["sensor"] == true).count();
+    if args.json {
         let out = serde_json::json!({
-            "image": image.display().to_string(),
-            "stage": "hsv",
-            "regions": regions,
-            "note": "stage one only: every blue region of sensor size; the neural stage that tells sensors from other blue things is not available yet",
+            "image": args.image.display().to_string(),
+            "detector": kind.name(),
+            "threshold": threshold,
+            "candidates": rows,
+            "sensors": sensors,
         });
         println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
         return Outcome::Ok;
     }
     println!(
-        "{}: {} blue region{} of sensor size (stage one, HSV; the neural stage that tells sensors from other blue things is not available yet)",
-        image.display(),
-        found.len(),
-        if found.len() == 1 { "" } else { "s" }
+        "{}: {sensors} sensor{} among {} blue region{} of sensor size (detector {})",
+        args.image.display(),
+        if sensors == 1 { "" } else { "s" },
+        candidates.len(),
+        if candidates.len() == 1 { "" } else { "s" },
+        kind.name()
     );
-    for b in &found {
-        let [x, y, w, h] = b.box_px;
-        println!("  box x {x} y {y} w {w} h {h}, {:.0} px²", b.area_px);
+    for (c, r) in candidates.iter().zip(&rows) {
+        let [x, y, w, h] = c.box_px;
+        let at = match &r["position_robot"] {
+            serde_json::Value::Null => String::new(),
+            p => format!(
+                ", {:.2} m ahead, {:.2} m left, {:.2} m up",
+                p["forward_m"].as_f64().unwrap_or(f64::NAN),
+                p["left_m"].as_f64().unwrap_or(f64::NAN),
+                p["up_m"].as_f64().unwrap_or(f64::NAN)
+            ),
+        };
+        println!(
+            "  {} box x {x} y {y} w {w} h {h}, score {:.3}{at}",
+            if c.score >= threshold {
+                "sensor  "
+            } else {
+                "rejected"
+            },
+            c.score
+        );
     }
     Outcome::Ok
 }
 
 /// `rover vision frame WORLD --pose X,Y,DEG --png OUT`: what the simulated
 /// camera sees from a pose (the seed robot's camera).
-pub fn frame_cmd(world_file: &Path, pose: (f64, f64, f64), png: &Path) -> Outcome {
+pub fn frame_cmd(
+    world_file: &Path,
+    pose: (f64, f64, f64),
+    png: &Path,
+    depth: Option<&Path>,
+) -> Outcome {
     use crate::robot::Robot as _;
     let world = match crate::world::World::load(world_file) {
         Ok(w) => w,
@@ -180,6 +328,24 @@ pub fn frame_cmd(world_file: &Path, pose: (f64, f64, f64), png: &Path) -> Outcom
         eprintln!("error: the simulated camera gave no frame");
         return Outcome::IoError;
     };
+    if let Some(out) = depth {
+        let mm: Vec<u16> = frame
+            .depth_m
+            .iter()
+            .map(|z| (z * 1000.0).round().clamp(0.0, 65535.0) as u16)
+            .collect();
+        let Some(d) = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+            frame.width as u32,
+            frame.height as u32,
+            mm,
+        ) else {
+            eprintln!("error: the simulated depth image has the wrong size");
+            return Outcome::IoError;
+        };
+        if let Err(o) = write_png(&image::DynamicImage::ImageLuma16(d), out) {
+            return o;
+        }
+    }
     let Some(img) = image::RgbImage::from_raw(frame.width as u32, frame.height as u32, frame.rgb)
     else {
         eprintln!("error: the simulated frame has the wrong size");

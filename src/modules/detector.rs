@@ -4,15 +4,17 @@
 //!   ([`crate::vision::hsv`]): every blue region big enough, so a blue bin
 //!   passes as well (the seed measured 57.7 % precision for it).
 //! - `none`: no camera work; the checker refuses `detect`.
-//! - `mobilenet`: the seed's MobileNetV2 stage (DESIGN.md §3.9) on ONNX
-//!   Runtime. Not built yet: starting it fails with the reason (its model
-//!   file is missing, or the runtime link is not built), before the robot
-//!   moves.
+//! - `mobilenet`: the seed's two stages (DESIGN.md §3 row 9): stage one's
+//!   candidates, each crop scored by a MobileNetV2 on ONNX Runtime
+//!   ([`crate::vision::classifier`]). Starting it fails, before the robot
+//!   moves, when the model, its card or the runtime library is missing or
+//!   wrong, with what to do.
 
 use super::DetectorKind;
 use crate::profile::CameraProfile;
 use crate::robot::CameraFrame;
-use crate::vision::{HsvRange, blobs, segment_rgb};
+use crate::vision::classifier::{SensorClassifier, find_onnxruntime};
+use crate::vision::{HsvRange, blobs, crop_rgb, segment_rgb};
 use std::path::{Path, PathBuf};
 
 /// Where the `mobilenet` detector's model lives, from the workspace root.
@@ -48,19 +50,7 @@ pub fn new_detector(
             min_area_px: camera.min_blob_area_px,
             field_of_view_rad: camera.field_of_view_deg.to_radians(),
         })),
-        DetectorKind::Mobilenet => {
-            let model: PathBuf = workspace.join(MOBILENET_MODEL);
-            if !model.is_file() {
-                return Err(format!(
-                    "the `mobilenet` detector's model {} is missing",
-                    model.display()
-                ));
-            }
-            Err(format!(
-                "the `mobilenet` detector is not available yet: rover cannot run {} until the vision issue lands",
-                model.display()
-            ))
-        }
+        DetectorKind::Mobilenet => Ok(Box::new(MobilenetDetector::start(camera, workspace)?)),
     }
 }
 
@@ -72,8 +62,9 @@ pub struct HsvDetector {
     pub field_of_view_rad: f64,
 }
 
-impl Detector for HsvDetector {
-    fn detect(&mut self, frame: &CameraFrame) -> Vec<Detection> {
+impl HsvDetector {
+    /// Stage one: every blue region big enough, as a detection of score 1.
+    pub fn candidates(&self, frame: &CameraFrame) -> Vec<Detection> {
         let mask = segment_rgb(
             frame.width as u32,
             frame.height as u32,
@@ -95,6 +86,102 @@ impl Detector for HsvDetector {
                 }
             })
             .collect()
+    }
+}
+
+impl Detector for HsvDetector {
+    fn detect(&mut self, frame: &CameraFrame) -> Vec<Detection> {
+        self.candidates(frame)
+    }
+}
+
+/// The `mobilenet` detector: stage one's candidates, each crop scored by
+/// the network; those at or above the model card's threshold are sensors.
+pub struct MobilenetDetector {
+    stage_one: HsvDetector,
+    classifier: SensorClassifier,
+    pub threshold: f32,
+    /// Frames whose scoring failed (counted, not fatal: the frame finds nothing).
+    pub failures: u64,
+}
+
+impl MobilenetDetector {
+    pub fn start(camera: &CameraProfile, workspace: &Path) -> Result<MobilenetDetector, String> {
+        let model: PathBuf = workspace.join(MOBILENET_MODEL);
+        if !model.is_file() {
+            return Err(format!(
+                "the `mobilenet` detector's model {} is missing; train it with models/train_detector.py (models/README.md)",
+                model.display()
+            ));
+        }
+        let threshold = model_threshold(&model.with_extension("json"))?;
+        let library = find_onnxruntime(workspace)?;
+        Ok(MobilenetDetector {
+            stage_one: HsvDetector {
+                range: camera.sensor_hsv,
+                min_area_px: camera.min_blob_area_px,
+                field_of_view_rad: camera.field_of_view_deg.to_radians(),
+            },
+            classifier: SensorClassifier::load(&library, &model)?,
+            threshold,
+            failures: 0,
+        })
+    }
+
+    /// Every candidate with the network's score, kept or not.
+    pub fn scored(&mut self, frame: &CameraFrame) -> Result<Vec<Detection>, String> {
+        let mut found = self.stage_one.candidates(frame);
+        if frame.rgb.len() != frame.width * frame.height * 3 {
+            return Err(format!(
+                "a {} x {} frame needs {} RGB bytes, it has {}",
+                frame.width,
+                frame.height,
+                frame.width * frame.height * 3,
+                frame.rgb.len()
+            ));
+        }
+        let crops: Vec<Vec<u8>> = found
+            .iter()
+            .map(|d| crop_rgb(frame.width, frame.height, &frame.rgb, d.box_px))
+            .collect();
+        for (d, s) in found.iter_mut().zip(self.classifier.scores(&crops)?) {
+            d.score = s;
+        }
+        Ok(found)
+    }
+}
+
+impl Detector for MobilenetDetector {
+    fn detect(&mut self, frame: &CameraFrame) -> Vec<Detection> {
+        match self.scored(frame) {
+            Ok(all) => all
+                .into_iter()
+                .filter(|d| d.score >= self.threshold)
+                .collect(),
+            Err(_) => {
+                self.failures += 1;
+                Vec::new()
+            }
+        }
+    }
+}
+
+/// The decision threshold from the model card beside the model.
+fn model_threshold(card: &Path) -> Result<f32, String> {
+    let text = std::fs::read_to_string(card).map_err(|e| {
+        format!(
+            "cannot read the model card {} (it holds the threshold): {e}",
+            card.display()
+        )
+    })?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", card.display()))?;
+    match v["threshold"].as_f64() {
+        Some(t) if (0.0..=1.0).contains(&t) => Ok(t as f32),
+        _ => Err(format!(
+            "{}: `threshold` must be a number in 0..1",
+            card.display()
+        )),
     }
 }
 

@@ -162,7 +162,7 @@ kinds!(
     DetectorKind, Slot::Detector, [
     Hsv = "hsv": "the seed's stage one alone: HSV segmentation of the sensor blue, contours, small ones dropped; other blues pass too",
     None = "none": "no camera work: `sweep` only drives, and `detect` is refused at check time",
-    Mobilenet = "mobilenet": "MobileNetV2 on ONNX Runtime, model models/sensor-detector.onnx: not available yet",
+    Mobilenet = "mobilenet": "stage one, then a MobileNetV2 on ONNX Runtime scores each candidate (models/sensor-detector.onnx): rejects the other blues",
 ]);
 
 /// Every implementation of every slot, in slot order, defaults first.

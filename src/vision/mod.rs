@@ -6,6 +6,7 @@
 //! yet (the vision issue): the neural second stage, the free-floor
 //! obstacle pipeline, and detections placed on the map.
 
+pub mod classifier;
 pub mod crop;
 pub mod fusion;
 pub mod geometry;

@@ -27,8 +27,14 @@ pub fn rover(args: &[&str]) -> Run {
 }
 
 pub fn rover_in(dir: &Path, args: &[&str]) -> Run {
+    rover_env(dir, args, &[])
+}
+
+/// Run `rover ARGS` in `dir` with extra environment variables.
+pub fn rover_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
     let out: Output = Command::new(env!("CARGO_BIN_EXE_rover"))
         .args(args)
+        .envs(env.iter().copied())
         .current_dir(dir)
         .output()
         .expect("the rover binary runs");
