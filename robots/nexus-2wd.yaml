@@ -54,4 +54,5 @@ control:
 ble:
   range_m: 5.0
 # modules: the defaults (see `rover modules`); the camera's detector is
-# `hsv`, the seed's first stage alone, which passes blue distractors too.
+# `mobilenet`, the seed's two stages (`hsv` is the first alone, which
+# passes blue distractors too).

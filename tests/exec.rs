@@ -135,10 +135,8 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
     for c in confirmed {
         assert!(c["offset_m"].as_f64().unwrap() < 0.15, "{c}");
     }
-    // No distractor got a sensor's address.
-    for d in detected.iter().filter(|d| d["listed_id"] != "pump-2") {
-        assert!(d["ble_address"].is_null(), "{d}");
-    }
+    // The blue bin and the hose reel are seen, and not taken for sensors.
+    assert_eq!(detected.len(), 1, "{detected:?}");
     // Global localization found the true pose (the robot did not know it).
     let trace = std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
     let loc: serde_json::Value = trace
@@ -150,6 +148,45 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
     let d = (p["x_m"].as_f64().unwrap() - t["x_m"].as_f64().unwrap())
         .hypot(p["y_m"].as_f64().unwrap() - t["y_m"].as_f64().unwrap());
     assert!(d < 0.1, "localized {d} m from the truth: {loc}");
+}
+
+#[test]
+fn plant_b_finds_its_three_unsurveyed_sensors_and_no_distractor() {
+    let (r, rep, _) = exec("missions/plant-b.mis", "plant-b");
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let mut read: Vec<&str> = rep["readings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["sensor"].as_str().unwrap())
+        .collect();
+    read.sort();
+    assert_eq!(
+        read,
+        [
+            "compressor-1",
+            "conveyor-1",
+            "conveyor-2",
+            "hall-fan",
+            "motor-1",
+            "pump-1",
+            "pump-2"
+        ],
+        "{rep}"
+    );
+    // Where the world has them; the jacket, the paint, the pipe and the bin are not sensors.
+    let truth = [
+        ("pump-2", 8.45, 1.83),
+        ("conveyor-2", 5.73, 3.3),
+        ("hall-fan", 6.0, 0.03),
+    ];
+    let detected = rep["sensors_detected"].as_array().unwrap();
+    assert_eq!(detected.len(), 3, "{detected:?}");
+    for (id, x, y) in truth {
+        let d = detected.iter().find(|d| d["listed_id"] == id).expect(id);
+        let e = (d["x_m"].as_f64().unwrap() - x).hypot(d["y_m"].as_f64().unwrap() - y);
+        assert!(e < 0.15, "{id} placed {e} m off: {d}");
+    }
 }
 
 /// A copy of the plant workspace whose world has some doors shut.

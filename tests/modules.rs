@@ -163,12 +163,26 @@ fn a_module_that_cannot_start_fails_before_the_robot_moves() {
         "modules:\n  detector: mobilenet\n",
         ROUND,
     );
+    // The workspace's own model (it overrides the built-in one) is not ONNX.
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    let bad = root().join("tests/fixtures/vision/models/corrupt");
+    std::fs::copy(
+        bad.with_extension("onnx"),
+        dir.join("models/sensor-detector.onnx"),
+    )
+    .unwrap();
+    std::fs::copy(
+        bad.with_extension("json"),
+        dir.join("models/sensor-detector.json"),
+    )
+    .unwrap();
     let (r, rep, run) = exec_in(&dir);
     assert_eq!(r.code, 1, "{}", r.stdout);
     assert_eq!(rep["outcome"], "failed");
     let reason = rep["reason"].as_str().unwrap();
     assert!(
-        reason.contains("cannot start detector `mobilenet`") && reason.contains("is missing"),
+        reason.contains("cannot start detector `mobilenet`")
+            && reason.contains("is not a usable ONNX model"),
         "{reason}"
     );
     assert_eq!(rep["distance_m"], 0.0);
@@ -263,16 +277,6 @@ fn one_mission_runs_through_every_implementation_of_every_slot() {
             imp.name,
             "report.json names the module"
         );
-        if imp.name == "mobilenet" {
-            // Not built yet: it cannot start, and says so before anything moves.
-            assert_eq!(r.code, 1);
-            assert!(
-                rep["reason"].as_str().unwrap().contains("mobilenet"),
-                "{rep}"
-            );
-            assert_eq!(rep["distance_m"], 0.0);
-            continue;
-        }
         assert_eq!(
             r.code,
             0,

@@ -224,7 +224,6 @@ fn bad_models_and_a_missing_runtime_are_clear_errors() {
         "mobilenet",
     ];
     for (name, model, card, expect) in [
-        ("no-model", None, false, "sensor-detector.onnx is missing"),
         (
             "corrupt",
             Some("corrupt"),
@@ -320,4 +319,41 @@ fn depth_must_match_the_colour_image() {
         assert_eq!(r.code, 1, "{}", r.stderr);
         assert!(r.stderr.contains(expect), "{}", r.stderr);
     }
+}
+
+#[test]
+fn the_built_in_model_keeps_the_sensor_and_rejects_the_bin() {
+    // No workspace model here: rover's own, built in.
+    let dir = model_workspace("vision-built-in", None, false);
+    for (image, sensors) in [("plant-pump-1-textured.png", 1), ("coffee.png", 0)] {
+        let r = rover_in(
+            &dir,
+            &[
+                "vision",
+                "detect",
+                "--json",
+                fixture(image).to_str().unwrap(),
+            ],
+        );
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        assert_eq!(v["detector"], "mobilenet");
+        assert_eq!(v["sensors"], sensors, "{image}: {v}");
+    }
+    // A blue bin filling the view is a candidate, and rejected.
+    let (png, _) = (dir.join("bin.png"), ());
+    let r = rover(&[
+        "vision",
+        "frame",
+        "maps/plant.world.yaml",
+        "--pose",
+        "8.6,4.0,0",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let r = rover_in(&dir, &["vision", "detect", "--json", png.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert!(!v["candidates"].as_array().unwrap().is_empty(), "{v}");
+    assert_eq!(v["sensors"], 0, "{v}");
 }

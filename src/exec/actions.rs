@@ -305,11 +305,11 @@ struct Pairing {
 /// samples average the simulated radio's 2 dB noise down to 0.6 dB.
 const PAIR_LISTEN_S: f64 = 1.0;
 const PAIR_SCAN_PERIOD_S: f64 = 0.1;
-/// The paired address must be at least this strong: about 1.9 m with the
-/// simulated radio's path loss (−59 dBm at 1 m, exponent 2.2), and the
-/// standoff is 0.8 m, so a sensor behind the machine (2.6 m from a blue
-/// bin, −68 dBm) is not taken for the thing in front of the robot.
-const PAIR_MIN_RSSI_DBM: f64 = -65.0;
+/// The paired address must be at least this strong. With the simulated
+/// radio's path loss (−59 dBm at 1 m, exponent 2.2) a sensor at the 0.8 m
+/// standoff gives −57 dBm and −62 dBm is 1.4 m: a sensor 2 m behind a blue
+/// bin (−66 dBm) is not taken for the bin in front of the robot.
+const PAIR_MIN_RSSI_DBM: f64 = -62.0;
 /// ... and this much stronger than the next candidate.
 const PAIR_MARGIN_DB: f64 = 3.0;
 

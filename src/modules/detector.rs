@@ -1,10 +1,10 @@
 //! The `detector` slot: a camera frame → the sensors seen in it.
 //!
-//! - `hsv` (the default): the seed's first stage alone
+//! - `hsv`: the seed's first stage alone
 //!   ([`crate::vision::hsv`]): every blue region big enough, so a blue bin
 //!   passes as well (the seed measured 57.7 % precision for it).
 //! - `none`: no camera work; the checker refuses `detect`.
-//! - `mobilenet`: the seed's two stages (DESIGN.md §3 row 9): stage one's
+//! - `mobilenet` (the default): the seed's two stages (DESIGN.md §3 row 9): stage one's
 //!   candidates, each crop scored by a MobileNetV2 on ONNX Runtime
 //!   ([`crate::vision::classifier`]). Starting it fails, before the robot
 //!   moves, when the model, its card or the runtime library is missing or
@@ -17,8 +17,13 @@ use crate::vision::classifier::{SensorClassifier, find_onnxruntime};
 use crate::vision::{HsvRange, blobs, crop_rgb, segment_rgb};
 use std::path::{Path, PathBuf};
 
-/// Where the `mobilenet` detector's model lives, from the workspace root.
+/// Where a workspace keeps its own `mobilenet` model (one retrained on its
+/// photos), from the workspace root; its card (the threshold) is beside it.
 pub const MOBILENET_MODEL: &str = "models/sensor-detector.onnx";
+/// The model rover ships (trained by `models/train_detector.py`), built in,
+/// so the detector works from any folder.
+const BUILT_IN_MODEL: &[u8] = include_bytes!("../../models/sensor-detector.onnx");
+const BUILT_IN_CARD: &str = include_str!("../../models/sensor-detector.json");
 
 /// A sensor seen in a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,14 +112,23 @@ pub struct MobilenetDetector {
 
 impl MobilenetDetector {
     pub fn start(camera: &CameraProfile, workspace: &Path) -> Result<MobilenetDetector, String> {
-        let model: PathBuf = workspace.join(MOBILENET_MODEL);
-        if !model.is_file() {
-            return Err(format!(
-                "the `mobilenet` detector's model {} is missing; train it with models/train_detector.py (models/README.md)",
-                model.display()
-            ));
-        }
-        let threshold = model_threshold(&model.with_extension("json"))?;
+        let own: PathBuf = workspace.join(MOBILENET_MODEL);
+        let (model, bytes, threshold) = if own.is_file() {
+            let card = own.with_extension("json");
+            let text = std::fs::read_to_string(&card).map_err(|e| {
+                format!(
+                    "cannot read the model card {} (it holds the threshold): {e}",
+                    card.display()
+                )
+            })?;
+            let bytes =
+                std::fs::read(&own).map_err(|e| format!("cannot read {}: {e}", own.display()))?;
+            (own, bytes, model_threshold(&card, &text)?)
+        } else {
+            let name = PathBuf::from(format!("rover's built-in {MOBILENET_MODEL}"));
+            let threshold = model_threshold(&name.with_extension("json"), BUILT_IN_CARD)?;
+            (name, BUILT_IN_MODEL.to_vec(), threshold)
+        };
         let library = find_onnxruntime(workspace)?;
         Ok(MobilenetDetector {
             stage_one: HsvDetector {
@@ -122,7 +136,7 @@ impl MobilenetDetector {
                 min_area_px: camera.min_blob_area_px,
                 field_of_view_rad: camera.field_of_view_deg.to_radians(),
             },
-            classifier: SensorClassifier::load(&library, &model)?,
+            classifier: SensorClassifier::load(&library, &model, &bytes)?,
             threshold,
             failures: 0,
         })
@@ -166,16 +180,10 @@ impl Detector for MobilenetDetector {
     }
 }
 
-/// The decision threshold from the model card beside the model.
-fn model_threshold(card: &Path) -> Result<f32, String> {
-    let text = std::fs::read_to_string(card).map_err(|e| {
-        format!(
-            "cannot read the model card {} (it holds the threshold): {e}",
-            card.display()
-        )
-    })?;
+/// The decision threshold from a model card's text.
+fn model_threshold(card: &Path, text: &str) -> Result<f32, String> {
     let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", card.display()))?;
+        serde_json::from_str(text).map_err(|e| format!("{}: not JSON: {e}", card.display()))?;
     match v["threshold"].as_f64() {
         Some(t) if (0.0..=1.0).contains(&t) => Ok(t as f32),
         _ => Err(format!(

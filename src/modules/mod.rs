@@ -160,9 +160,9 @@ kinds!(
 kinds!(
     /// The `detector` slot's implementations.
     DetectorKind, Slot::Detector, [
+    Mobilenet = "mobilenet": "stage one, then a MobileNetV2 on ONNX Runtime scores each candidate (models/sensor-detector.onnx): rejects the other blues",
     Hsv = "hsv": "the seed's stage one alone: HSV segmentation of the sensor blue, contours, small ones dropped; other blues pass too",
     None = "none": "no camera work: `sweep` only drives, and `detect` is refused at check time",
-    Mobilenet = "mobilenet": "stage one, then a MobileNetV2 on ONNX Runtime scores each candidate (models/sensor-detector.onnx): rejects the other blues",
 ]);
 
 /// Every implementation of every slot, in slot order, defaults first.

@@ -76,10 +76,9 @@ pub struct SensorClassifier {
 }
 
 impl SensorClassifier {
-    /// Load `model` with the ONNX Runtime at `library`, on one thread.
-    pub fn load(library: &Path, model: &Path) -> Result<SensorClassifier, String> {
-        let bytes =
-            std::fs::read(model).map_err(|e| format!("cannot read {}: {e}", model.display()))?;
+    /// Load the model `bytes` (named `model` in messages) with the ONNX
+    /// Runtime at `library`, on one thread.
+    pub fn load(library: &Path, model: &Path, bytes: &[u8]) -> Result<SensorClassifier, String> {
         let env = environment(library)?;
         let bad = |e: ort::Error| format!("{} is not a usable ONNX model: {e}", model.display());
         let mut builder = Session::builder(&env).map_err(bad)?;
@@ -88,7 +87,7 @@ impl SensorClassifier {
             .map_err(|e| bad(e.into()))?
             .with_inter_threads(1)
             .map_err(|e| bad(e.into()))?;
-        let session = builder.commit_from_memory(&bytes).map_err(bad)?;
+        let session = builder.commit_from_memory(bytes).map_err(bad)?;
         let (Some(input), Some(output)) = (session.inputs().first(), session.outputs().first())
         else {
             return Err(format!(
