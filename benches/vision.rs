@@ -1,6 +1,8 @@
-//! Vision stage one per 640×480 frame, one core: HSV segmentation, the
-//! outer contours, and both, on the simulator's frame in front of `pump-1`
-//! and on scikit-image's astronaut photograph (512×512, 106 blue regions).
+//! Vision per 640×480 frame, one core: HSV segmentation, the outer
+//! contours, and both, on the simulator's frame in front of `pump-1` and on
+//! scikit-image's astronaut photograph (512×512, 106 blue regions); then
+//! the whole `mobilenet` detector (stage one, crops, one ONNX Runtime call)
+//! on the textured `pump-1` frame (2 candidates) and on the astronaut.
 //! `scripts/bench_vision_opencv.py` times OpenCV on the same images;
 //! `scripts/bench_vision.sh` runs both in one go.
 //!
@@ -30,6 +32,29 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new("segment+contours", name), |b| {
             b.iter(|| blobs(&segment(black_box(&img), &range), 30.0))
+        });
+    }
+    let camera = rover::profile::RobotProfile::default().camera;
+    let mut detector = rover::modules::detector::MobilenetDetector::start(
+        &camera,
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")),
+    )
+    .expect("the mobilenet detector starts (scripts/setup installs ONNX Runtime)");
+    for name in ["plant-pump-1-textured", "astronaut"] {
+        let path = format!(
+            "{}/tests/fixtures/vision/{name}.png",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::open(&path).expect("fixture image").to_rgb8();
+        let frame = rover::robot::CameraFrame {
+            stamp_s: 0.0,
+            width: img.width() as usize,
+            height: img.height() as usize,
+            rgb: img.into_raw(),
+            depth_m: Vec::new(),
+        };
+        group.bench_function(BenchmarkId::new("mobilenet-detector", name), |b| {
+            b.iter(|| detector.scored(black_box(&frame)).expect("scores"))
         });
     }
     group.finish();

@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """OpenCV's time for what benches/vision.rs times, on the same images, one
 thread: cvtColor + inRange (segment), findContours + contourArea filter
-(contours), and both. Median of 200 runs after 20 warm-up runs.
+(contours), and both; then the whole two-stage detector as Python would run
+it (OpenCV stage one, a numpy port of rover's crop, onnxruntime on the
+same model, one thread). Median of 200 runs after 20 warm-up runs.
 
-    pip install opencv-python-headless scikit-image
+    pip install opencv-python-headless scikit-image onnxruntime==1.31.1
     scripts/bench_vision_opencv.py
 """
 
@@ -11,8 +13,11 @@ import pathlib
 import statistics
 import time
 
+import math
+
 import cv2
 import numpy as np
+import onnxruntime as ort
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LOW, HIGH = np.array([100, 120, 50]), np.array([130, 255, 255])
@@ -25,6 +30,36 @@ def segment(rgb):
 def contours(mask):
     cs, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     return [c for c in cs if cv2.contourArea(c) >= 30.0]
+
+
+def crop_rgb(rgb, box):
+    """numpy port of src/vision/crop.rs::crop_rgb (64x64, window 2x the larger side, >= 24 px)."""
+    h, w = rgb.shape[:2]
+    x, y, bw, bh = map(float, box)
+    side = max(max(bw, bh) * 2.0, 24.0)
+    left, top = x + bw / 2 - side / 2, y + bh / 2 - side / 2
+    step = side / 64
+    n = max(1, math.ceil(step))
+    sub = step / n
+    k = np.arange(64 * n)
+    cx = np.floor(left + (k + 0.5) * sub).astype(int)
+    cy = np.floor(top + (k + 0.5) * sub).astype(int)
+    vx, vy = (cx >= 0) & (cx < w), (cy >= 0) & (cy < h)
+    g = rgb[np.clip(cy, 0, h - 1)][:, np.clip(cx, 0, w - 1)].astype(np.uint32)
+    g *= (vy[:, None] & vx[None, :])[..., None]
+    s = g.reshape(64, n, 64, n, 3).sum(axis=(1, 3))
+    c = n * n
+    return ((s + c // 2) // c).astype(np.uint8)
+
+
+def detector(session):
+    def run(rgb):
+        boxes = [cv2.boundingRect(c) for c in contours(segment(rgb))]
+        if not boxes:
+            return []
+        crops = np.stack([crop_rgb(rgb, b) for b in boxes]).astype(np.float32) / 255.0
+        return session.run(None, {"crops": crops.transpose(0, 3, 1, 2).copy()})[0]
+    return run
 
 
 def median_ms(f, arg, n=200):
@@ -50,6 +85,13 @@ def main():
             ("segment+contours", lambda x: contours(segment(x)), rgb),
         ]:
             print(f"opencv {cv2.__version__} {stage:<17} {name:<13} {median_ms(f, arg):8.3f} ms")
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+    session = ort.InferenceSession(str(ROOT / "models/sensor-detector.onnx"), opts)
+    for name in ["plant-pump-1-textured", "astronaut"]:
+        rgb = cv2.cvtColor(cv2.imread(str(ROOT / f"tests/fixtures/vision/{name}.png")), cv2.COLOR_BGR2RGB)
+        ms = median_ms(detector(session), rgb)
+        print(f"opencv+onnxruntime {ort.__version__} mobilenet-detector {name:<22} {ms:8.3f} ms")
 
 
 if __name__ == "__main__":
