@@ -249,6 +249,8 @@ fn overlay(list: &mut Vec<Span>, tmp: &mut Vec<Span>, from: usize, to: usize, sp
 struct Rows<'a> {
     light: &'a [f32],
     floor_z: &'a [f64],
+    /// How much floor a pixel of the row covers.
+    floor_pixel_m: &'a [f64],
     floor_dim: &'a [f32],
     floor_depth: &'a [f32],
     floor_frac: &'a [f32],
@@ -415,12 +417,12 @@ fn texture(
             let wall = geo
                 .wall
                 .map(|(t, n)| (t, (geo.dir.0 * n.0 + geo.dir.1 * n.1).abs()));
+            let mut floor = tx::Floor::new(geo.salt);
             for i in a..b {
                 let z = rows.floor_z[i];
                 let t = z * inv_fwd;
                 let (x, y) = (geo.lens.0 + t * geo.dir.0, geo.lens.1 + t * geo.dir.1);
-                let pixel_m = z * z / (m.fy_px * m.height_m);
-                let mut k = tx::floor(x, y, pixel_m, geo.salt) * rows.floor_dim[i];
+                let mut k = floor.at(x, y, rows.floor_pixel_m[i]) * rows.floor_dim[i];
                 let mut shade = 1.0;
                 for &(index, t0, t1) in geo.shadows {
                     if t >= t0 && t <= t1 {
@@ -446,9 +448,9 @@ fn texture(
         }
         Look::Wall { s_m, z_m } => {
             let pixel_m = z_m / m.fy_px;
+            let mut wall = tx::Wall::new(s_m, pixel_m, geo.salt);
             for i in a..b {
-                let k = tx::wall(s_m, height(i, z_m), pixel_m, geo.salt);
-                px.set(i, span.rgb, k);
+                px.set(i, span.rgb, wall.at(height(i, z_m)));
             }
         }
         Look::Face {
@@ -479,18 +481,20 @@ fn texture(
                 }
                 BoxStyle::Bin => {
                     let rib = tx::cell_random(index.into(), 1, salt) * 0.02 + 0.07;
+                    let on_rib = u_m.rem_euclid(f64::from(rib)) < 0.012_f64.max(pixel_m);
+                    let mut noise = tx::NoiseLine::new(u_m * 8.0, salt);
                     for i in a..b {
                         let hh = height(i, z_m);
                         let k = if top - hh < 0.035 {
                             0.72
                         } else if top - hh < 0.045 {
                             1.15
-                        } else if (u_m.rem_euclid(f64::from(rib))) < 0.012_f64.max(pixel_m) {
+                        } else if on_rib {
                             0.82
                         } else if hh - bottom < 0.03 {
                             0.7
                         } else {
-                            0.95 + 0.1 * (tx::value_noise(u_m * 8.0, hh * 8.0, salt) - 0.5)
+                            0.95 + 0.1 * (noise.at(hh * 8.0) - 0.5)
                         };
                         px.set(i, span.rgb, k);
                     }
@@ -504,15 +508,16 @@ fn texture(
                     }
                 }
                 BoxStyle::Paint => {
+                    let mut noise = tx::NoiseLine::new(u_m * 12.0, salt);
                     for i in a..b {
-                        let hh = height(i, z_m);
-                        let n = tx::value_noise(u_m * 12.0, hh * 12.0, salt);
+                        let n = noise.at(height(i, z_m) * 12.0);
                         px.set(i, span.rgb, 0.85 + 0.3 * n);
                     }
                 }
                 BoxStyle::Jacket => {
                     let fold = 0.88 + 0.12 * (u_m * 55.0).sin() as f32;
                     let zip = u_m.abs() < 0.006_f64.max(pixel_m / 2.0);
+                    let mut noise = tx::NoiseLine::new(u_m * 6.0, salt);
                     for i in a..b {
                         let hh = height(i, z_m);
                         let k = if top - hh < 0.07 {
@@ -520,7 +525,7 @@ fn texture(
                         } else if zip {
                             0.45
                         } else {
-                            fold * (0.92 + 0.16 * tx::value_noise(u_m * 6.0, hh * 3.0, salt))
+                            fold * (0.92 + 0.16 * noise.at(hh * 3.0))
                         };
                         px.set(i, span.rgb, k);
                     }
@@ -546,9 +551,9 @@ fn texture(
                     }
                 }
                 BoxStyle::Machine | BoxStyle::Plain => {
+                    let mut face = tx::Machine::new(u_m, half_m, bottom, pixel_m, salt);
                     for i in a..b {
-                        let k = tx::machine(u_m, half_m, height(i, z_m), bottom, pixel_m, salt);
-                        px.set(i, span.rgb, k);
+                        px.set(i, span.rgb, face.at(height(i, z_m)));
                     }
                 }
             }
@@ -1149,20 +1154,30 @@ struct ColumnWork {
     shadows: Vec<(usize, f64, f64)>,
 }
 
-/// A horizontal box blur of `k` pixels over every row (a turn's smear).
+/// A horizontal box blur of `k` pixels over every row (a turn's smear):
+/// each pixel the rounded mean of the `k` round it, kept inside the row.
 fn motion_blur(rgb: &mut [u8], w: usize, k: usize) {
     let k = k.clamp(1, w.max(1));
-    let mut prefix = vec![0u32; w + 1];
+    // (n + k/2) / k as a multiply and shift: exact for n < 2^32 / k, and
+    // n is at most 256 k here (k ≤ 640).
+    let inverse = (1u64 << 32).div_ceil(k as u64);
+    let half = k as u64 / 2;
+    let mut prefix = vec![[0u32; 3]; w + 1];
     for line in rgb.chunks_exact_mut(w * 3) {
-        for c in 0..3 {
-            for x in 0..w {
-                prefix[x + 1] = prefix[x] + u32::from(line[x * 3 + c]);
-            }
-            for x in 0..w {
-                // The window of k pixels round x, kept inside the row.
-                let lo = x.saturating_sub(k / 2).min(w - k);
-                let sum = prefix[lo + k] - prefix[lo];
-                line[x * 3 + c] = ((sum + k as u32 / 2) / k as u32) as u8;
+        for (x, px) in line.chunks_exact(3).enumerate() {
+            let p = prefix[x];
+            prefix[x + 1] = [
+                p[0] + u32::from(px[0]),
+                p[1] + u32::from(px[1]),
+                p[2] + u32::from(px[2]),
+            ];
+        }
+        for (x, px) in line.chunks_exact_mut(3).enumerate() {
+            let lo = x.saturating_sub(k / 2).min(w - k);
+            let (top, bottom) = (prefix[lo + k], prefix[lo]);
+            for c in 0..3 {
+                let sum = u64::from(top[c] - bottom[c]);
+                px[c] = (((sum + half) * inverse) >> 32) as u8;
             }
         }
     }
@@ -1240,6 +1255,7 @@ impl Lighting {
 struct RowTables {
     light: Vec<f32>,
     floor_z: Vec<f64>,
+    floor_pixel_m: Vec<f64>,
     floor_dim: Vec<f32>,
     floor_depth: Vec<f32>,
     floor_frac: Vec<f32>,
@@ -1253,6 +1269,7 @@ impl RowTables {
         RowTables {
             light: (0..h).map(|i| light.row(i, h) as f32).collect(),
             floor_z: z.clone(),
+            floor_pixel_m: z.iter().map(|&z| z * z / (m.fy_px * m.height_m)).collect(),
             floor_dim: z.iter().map(|&z| light.dim(z) as f32).collect(),
             floor_depth: z
                 .iter()
@@ -1267,6 +1284,7 @@ impl RowTables {
         Rows {
             light: &self.light,
             floor_z: &self.floor_z,
+            floor_pixel_m: &self.floor_pixel_m,
             floor_dim: &self.floor_dim,
             floor_depth: &self.floor_depth,
             floor_frac: &self.floor_frac,
@@ -1318,6 +1336,52 @@ fn copy_out(
                 }
             }
             row_depth[j] = z[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::motion_blur;
+
+    /// The blur as first written: a prefix sum per channel and a division.
+    fn blur_ref(rgb: &mut [u8], w: usize, k: usize) {
+        let k = k.clamp(1, w.max(1));
+        let mut prefix = vec![0u32; w + 1];
+        for line in rgb.chunks_exact_mut(w * 3) {
+            for c in 0..3 {
+                for x in 0..w {
+                    prefix[x + 1] = prefix[x] + u32::from(line[x * 3 + c]);
+                }
+                for x in 0..w {
+                    let lo = x.saturating_sub(k / 2).min(w - k);
+                    let sum = prefix[lo + k] - prefix[lo];
+                    line[x * 3 + c] = ((sum + k as u32 / 2) / k as u32) as u8;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_blur_divides_exactly() {
+        let w = 640;
+        let mut state = 12345u32;
+        let image: Vec<u8> = (0..w * 3 * 4)
+            .map(|i| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                // Runs of saturated pixels, to reach the largest sums.
+                if i % 700 < 300 {
+                    255
+                } else {
+                    (state >> 24) as u8
+                }
+            })
+            .collect();
+        for k in [1, 2, 3, 5, 7, 16, 33, 255, 639, 640, 900] {
+            let (mut a, mut b) = (image.clone(), image.clone());
+            motion_blur(&mut a, w, k);
+            blur_ref(&mut b, w, k);
+            assert_eq!(a, b, "k = {k}");
         }
     }
 }

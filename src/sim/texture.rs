@@ -52,13 +52,28 @@ pub fn cell_random(x: i32, y: i32, salt: u32) -> f32 {
     (hash(x, y, salt) >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
+/// `x.floor()` as an integer, without the libm call `f64::floor` is on
+/// x86-64's baseline (no SSE4.1): exact for |x| < 2^31.
+#[inline]
+fn floor_i32(x: f64) -> i32 {
+    let i = x as i32;
+    i - i32::from(f64::from(i) > x)
+}
+
+/// The smoothstep weight of a lattice coordinate's fraction.
+#[inline]
+fn smooth(t: f32) -> f32 {
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// Smooth value noise in 0..1 at (x, y) lattice units.
 #[inline]
 pub fn value_noise(x: f64, y: f64, salt: u32) -> f32 {
-    let (fx, fy) = (x.floor(), y.floor());
-    let (ix, iy) = (fx as i32, fy as i32);
-    let (tx, ty) = ((x - fx) as f32, (y - fy) as f32);
-    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let (ix, iy) = (floor_i32(x), floor_i32(y));
+    let (sx, sy) = (
+        smooth((x - f64::from(ix)) as f32),
+        smooth((y - f64::from(iy)) as f32),
+    );
     let a = cell_random(ix, iy, salt);
     let b = cell_random(ix + 1, iy, salt);
     let c = cell_random(ix, iy + 1, salt);
@@ -68,79 +83,243 @@ pub fn value_noise(x: f64, y: f64, salt: u32) -> f32 {
     top + (bottom - top) * sy
 }
 
-/// How far `x` is from the nearest multiple of `pitch`, in the same units.
+/// [`value_noise`] for many nearby points in turn (the pixels of a
+/// column): the lattice cell's four corners are hashed again only when a
+/// point leaves the cell the previous one was in. Same values exactly.
+#[derive(Debug, Clone, Copy)]
+pub struct Noise {
+    salt: u32,
+    cell: (i32, i32),
+    corners: [f32; 4],
+}
+
+impl Noise {
+    pub fn new(salt: u32) -> Noise {
+        Noise {
+            salt,
+            // No point's cell: the first call fills the corners.
+            cell: (i32::MIN, i32::MIN),
+            corners: [0.0; 4],
+        }
+    }
+
+    #[inline]
+    pub fn at(&mut self, x: f64, y: f64) -> f32 {
+        let (ix, iy) = (floor_i32(x), floor_i32(y));
+        if (ix, iy) != self.cell {
+            self.cell = (ix, iy);
+            self.corners = [
+                cell_random(ix, iy, self.salt),
+                cell_random(ix + 1, iy, self.salt),
+                cell_random(ix, iy + 1, self.salt),
+                cell_random(ix + 1, iy + 1, self.salt),
+            ];
+        }
+        let (sx, sy) = (
+            smooth((x - f64::from(ix)) as f32),
+            smooth((y - f64::from(iy)) as f32),
+        );
+        let [a, b, c, d] = self.corners;
+        let top = a + (b - a) * sx;
+        let bottom = c + (d - c) * sx;
+        top + (bottom - top) * sy
+    }
+}
+
+/// [`value_noise`] along a line of fixed `x` (a column of a vertical
+/// face): the x part is worked out once, and a cell's corners hashed once.
+#[derive(Debug, Clone, Copy)]
+pub struct NoiseLine {
+    salt: u32,
+    ix: i32,
+    sx: f32,
+    iy: i32,
+    /// The noise at the cell's bottom and top edge (y = iy, iy + 1).
+    edges: (f32, f32),
+}
+
+impl NoiseLine {
+    pub fn new(x: f64, salt: u32) -> NoiseLine {
+        let ix = floor_i32(x);
+        NoiseLine {
+            salt,
+            ix,
+            sx: smooth((x - f64::from(ix)) as f32),
+            iy: i32::MIN,
+            edges: (0.0, 0.0),
+        }
+    }
+
+    #[inline]
+    pub fn at(&mut self, y: f64) -> f32 {
+        let iy = floor_i32(y);
+        if iy != self.iy {
+            self.iy = iy;
+            let (ix, sx, salt) = (self.ix, self.sx, self.salt);
+            let a = cell_random(ix, iy, salt);
+            let b = cell_random(ix + 1, iy, salt);
+            let c = cell_random(ix, iy + 1, salt);
+            let d = cell_random(ix + 1, iy + 1, salt);
+            self.edges = (a + (b - a) * sx, c + (d - c) * sx);
+        }
+        let sy = smooth((y - f64::from(iy)) as f32);
+        let (top, bottom) = self.edges;
+        top + (bottom - top) * sy
+    }
+}
+
+/// How far `x` is from the nearest multiple of `pitch`, in the same units,
+/// given the multiple below it, `n` (= floor(x / pitch)).
 #[inline]
-fn off_grid(x: f64, pitch: f64) -> f64 {
-    let r = x.rem_euclid(pitch);
+fn off_grid_of(x: f64, n: i32, pitch: f64) -> f64 {
+    let r = x - f64::from(n) * pitch;
     r.min(pitch - r)
 }
 
-/// A seam line `width` wide every `pitch`, faded out when a pixel covers
-/// much more than the seam (`pixel_m`), so far seams do not alias.
+/// How far `x` is from the nearest multiple of `pitch`, in the same units.
 #[inline]
-fn seam(x: f64, pitch: f64, width: f64, pixel_m: f64) -> f32 {
+fn off_grid(x: f64, pitch: f64) -> f64 {
+    off_grid_of(x, floor_i32(x / pitch), pitch)
+}
+
+/// A seam line `width` wide, `off` away from the pixel; faded out when a
+/// pixel covers much more than the seam (`pixel_m`), so far seams do not
+/// alias.
+#[inline]
+fn seam_at(off: f64, width: f64, pixel_m: f64) -> f32 {
     let w = width.max(pixel_m * 0.5);
-    if off_grid(x, pitch) < w / 2.0 {
+    if off < w / 2.0 {
         (width / w).min(1.0) as f32
     } else {
         0.0
     }
 }
 
-/// The floor at (x, y): tiles with seams, a tint per tile, stains, grain.
-/// `pixel_m` is how much floor a pixel covers there.
+/// A seam line `width` wide every `pitch` (see [`seam_at`]).
 #[inline]
-pub fn floor(x: f64, y: f64, pixel_m: f64, salt: u32) -> f32 {
-    let tile = cell_random(
-        (x / TILE_M).floor() as i32,
-        (y / TILE_M).floor() as i32,
-        salt,
-    );
-    let seams = seam(x, TILE_M, SEAM_M, pixel_m).max(seam(y, TILE_M, SEAM_M, pixel_m));
-    let stain = value_noise(x / 1.7, y / 1.7, salt ^ 0x51);
-    let stain = (stain - 0.62).max(0.0) * 0.9;
-    let grain = value_noise(x * 9.0, y * 9.0, salt ^ 0x77) - 0.5;
-    (1.0 + 0.06 * (tile - 0.5) - 0.35 * seams - stain + 0.06 * grain).max(0.2)
+fn seam(x: f64, pitch: f64, width: f64, pixel_m: f64) -> f32 {
+    seam_at(off_grid(x, pitch), width, pixel_m)
 }
 
-/// A wall at `s` metres along it and `h` above the floor: panels with
-/// seams, a darker kick band, scuffs low down, grime streaks.
-#[inline]
-pub fn wall(s: f64, h: f64, pixel_m: f64, salt: u32) -> f32 {
-    let panel = cell_random((s / PANEL_M).floor() as i32, 7, salt);
-    let seams = seam(s, PANEL_M, 0.01, pixel_m);
-    let kick = if h < KICK_M { 0.78 } else { 1.0 };
-    let scuff = if h < 0.5 {
-        let n = value_noise(s * 6.0, h * 10.0, salt ^ 0x33);
-        ((n - 0.7).max(0.0) * 1.2) as f64 * (1.0 - h / 0.5)
-    } else {
-        0.0
-    };
-    // Streaks: noise stretched along the height.
-    let streak = value_noise(s * 4.0, h * 0.6, salt ^ 0x99) - 0.5;
-    (kick * (1.0 + 0.05 * (panel as f64 - 0.5) - scuff) as f32 - 0.3 * seams + 0.07 * streak)
-        .max(0.2)
+/// The floor's texture for many nearby points in turn (the pixels of a
+/// column), reusing the tile's and the noise cells' hashes.
+#[derive(Debug, Clone, Copy)]
+pub struct Floor {
+    salt: u32,
+    tile: (i32, i32),
+    tint: f32,
+    stain: Noise,
+    grain: Noise,
 }
 
-/// A machine's (obstacle's) face: a bevel at its edges, a seam, grime
-/// towards the bottom and blotches. `u` across the face of half width
-/// `half_m`, `h` above the floor, `height_m` its height from its bottom.
-#[inline]
-pub fn machine(u: f64, half_m: f64, h: f64, bottom_m: f64, pixel_m: f64, salt: u32) -> f32 {
-    let edge = if half_m - u.abs() < 0.015_f64.max(pixel_m) {
-        0.75
-    } else {
-        1.0
-    };
-    let seams = seam(h - bottom_m, 0.45, 0.006, pixel_m).max(seam(u, 0.5, 0.006, pixel_m));
-    let low = h - bottom_m;
-    let grime = if low < 0.25 {
-        0.15 * (1.0 - low / 0.25)
-    } else {
-        0.0
-    };
-    let blotch = value_noise(u * 5.0, h * 5.0, salt ^ 0x1234) - 0.5;
-    (edge * (1.0 - grime) as f32 - 0.3 * seams + 0.1 * blotch).max(0.2)
+impl Floor {
+    pub fn new(salt: u32) -> Floor {
+        Floor {
+            salt,
+            tile: (i32::MIN, i32::MIN),
+            tint: 0.0,
+            stain: Noise::new(salt ^ 0x51),
+            grain: Noise::new(salt ^ 0x77),
+        }
+    }
+
+    /// The floor at (x, y): tiles with seams, a tint per tile, stains,
+    /// grain. `pixel_m` is how much floor a pixel covers there.
+    #[inline]
+    pub fn at(&mut self, x: f64, y: f64, pixel_m: f64) -> f32 {
+        let tile = (floor_i32(x / TILE_M), floor_i32(y / TILE_M));
+        if tile != self.tile {
+            self.tile = tile;
+            self.tint = cell_random(tile.0, tile.1, self.salt);
+        }
+        let seams = seam_at(off_grid_of(x, tile.0, TILE_M), SEAM_M, pixel_m).max(seam_at(
+            off_grid_of(y, tile.1, TILE_M),
+            SEAM_M,
+            pixel_m,
+        ));
+        let stain = self.stain.at(x / 1.7, y / 1.7);
+        let stain = (stain - 0.62).max(0.0) * 0.9;
+        let grain = self.grain.at(x * 9.0, y * 9.0) - 0.5;
+        (1.0 + 0.06 * (self.tint - 0.5) - 0.35 * seams - stain + 0.06 * grain).max(0.2)
+    }
+}
+
+/// One column of a wall, `s` metres along it: what depends on `s` alone
+/// (the panel, its seams, the noise's lattice column) worked out once.
+#[derive(Debug, Clone, Copy)]
+pub struct Wall {
+    panel: f64,
+    seams: f32,
+    scuff: NoiseLine,
+    streak: NoiseLine,
+}
+
+impl Wall {
+    pub fn new(s: f64, pixel_m: f64, salt: u32) -> Wall {
+        Wall {
+            panel: f64::from(cell_random(floor_i32(s / PANEL_M), 7, salt)),
+            seams: seam(s, PANEL_M, 0.01, pixel_m),
+            scuff: NoiseLine::new(s * 6.0, salt ^ 0x33),
+            streak: NoiseLine::new(s * 4.0, salt ^ 0x99),
+        }
+    }
+
+    /// The wall `h` above the floor.
+    #[inline]
+    pub fn at(&mut self, h: f64) -> f32 {
+        let kick = if h < KICK_M { 0.78 } else { 1.0 };
+        let scuff = if h < 0.5 {
+            let n = self.scuff.at(h * 10.0);
+            ((n - 0.7).max(0.0) * 1.2) as f64 * (1.0 - h / 0.5)
+        } else {
+            0.0
+        };
+        // Streaks: noise stretched along the height.
+        let streak = self.streak.at(h * 0.6) - 0.5;
+        (kick * (1.0 + 0.05 * (self.panel - 0.5) - scuff) as f32 - 0.3 * self.seams + 0.07 * streak)
+            .max(0.2)
+    }
+}
+
+/// One column of a machine's face, `u` across it (see [`machine`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Machine {
+    edge: f32,
+    /// The vertical seam's part.
+    seam_u: f32,
+    bottom_m: f64,
+    pixel_m: f64,
+    blotch: NoiseLine,
+}
+
+impl Machine {
+    pub fn new(u: f64, half_m: f64, bottom_m: f64, pixel_m: f64, salt: u32) -> Machine {
+        Machine {
+            edge: if half_m - u.abs() < 0.015_f64.max(pixel_m) {
+                0.75
+            } else {
+                1.0
+            },
+            seam_u: seam(u, 0.5, 0.006, pixel_m),
+            bottom_m,
+            pixel_m,
+            blotch: NoiseLine::new(u * 5.0, salt ^ 0x1234),
+        }
+    }
+
+    /// The face `h` above the floor.
+    #[inline]
+    pub fn at(&mut self, h: f64) -> f32 {
+        let low = h - self.bottom_m;
+        let seams = seam(low, 0.45, 0.006, self.pixel_m).max(self.seam_u);
+        let grime = if low < 0.25 {
+            0.15 * (1.0 - low / 0.25)
+        } else {
+            0.0
+        };
+        let blotch = self.blotch.at(h * 5.0) - 0.5;
+        (self.edge * (1.0 - grime) as f32 - 0.3 * seams + 0.1 * blotch).max(0.2)
+    }
 }
 
 /// The half height a rounded-corner rectangle loses at `u` (across, of
@@ -225,4 +404,126 @@ pub fn hose_reel(u: f64, v: f64, r_m: f64) -> Option<f32> {
     // Coils of hose: rings of shading.
     let ring = (d * 220.0).sin() * 0.5 + 0.5;
     Some((0.75 + 0.3 * ring) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The textures as they were first written: one pure call per pixel
+    // (libm floor, exact `rem_euclid`). The per-column forms must match.
+    fn noise_ref(x: f64, y: f64, salt: u32) -> f32 {
+        let (fx, fy) = (x.floor(), y.floor());
+        let (ix, iy) = (fx as i32, fy as i32);
+        let (tx, ty) = ((x - fx) as f32, (y - fy) as f32);
+        let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+        let a = cell_random(ix, iy, salt);
+        let b = cell_random(ix + 1, iy, salt);
+        let c = cell_random(ix, iy + 1, salt);
+        let d = cell_random(ix + 1, iy + 1, salt);
+        let top = a + (b - a) * sx;
+        let bottom = c + (d - c) * sx;
+        top + (bottom - top) * sy
+    }
+
+    fn seam_ref(x: f64, pitch: f64, width: f64, pixel_m: f64) -> f32 {
+        let r = x.rem_euclid(pitch);
+        let w = width.max(pixel_m * 0.5);
+        if r.min(pitch - r) < w / 2.0 {
+            (width / w).min(1.0) as f32
+        } else {
+            0.0
+        }
+    }
+
+    fn floor_ref(x: f64, y: f64, pixel_m: f64, salt: u32) -> f32 {
+        let tile = cell_random(
+            (x / TILE_M).floor() as i32,
+            (y / TILE_M).floor() as i32,
+            salt,
+        );
+        let seams = seam_ref(x, TILE_M, SEAM_M, pixel_m).max(seam_ref(y, TILE_M, SEAM_M, pixel_m));
+        let stain = noise_ref(x / 1.7, y / 1.7, salt ^ 0x51);
+        let stain = (stain - 0.62).max(0.0) * 0.9;
+        let grain = noise_ref(x * 9.0, y * 9.0, salt ^ 0x77) - 0.5;
+        (1.0 + 0.06 * (tile - 0.5) - 0.35 * seams - stain + 0.06 * grain).max(0.2)
+    }
+
+    fn wall_ref(s: f64, h: f64, pixel_m: f64, salt: u32) -> f32 {
+        let panel = cell_random((s / PANEL_M).floor() as i32, 7, salt);
+        let seams = seam_ref(s, PANEL_M, 0.01, pixel_m);
+        let kick = if h < KICK_M { 0.78 } else { 1.0 };
+        let scuff = if h < 0.5 {
+            let n = noise_ref(s * 6.0, h * 10.0, salt ^ 0x33);
+            ((n - 0.7).max(0.0) * 1.2) as f64 * (1.0 - h / 0.5)
+        } else {
+            0.0
+        };
+        let streak = noise_ref(s * 4.0, h * 0.6, salt ^ 0x99) - 0.5;
+        (kick * (1.0 + 0.05 * (panel as f64 - 0.5) - scuff) as f32 - 0.3 * seams + 0.07 * streak)
+            .max(0.2)
+    }
+
+    fn machine_ref(u: f64, half_m: f64, h: f64, bottom_m: f64, pixel_m: f64, salt: u32) -> f32 {
+        let edge = if half_m - u.abs() < 0.015_f64.max(pixel_m) {
+            0.75
+        } else {
+            1.0
+        };
+        let seams =
+            seam_ref(h - bottom_m, 0.45, 0.006, pixel_m).max(seam_ref(u, 0.5, 0.006, pixel_m));
+        let low = h - bottom_m;
+        let grime = if low < 0.25 {
+            0.15 * (1.0 - low / 0.25)
+        } else {
+            0.0
+        };
+        let blotch = noise_ref(u * 5.0, h * 5.0, salt ^ 0x1234) - 0.5;
+        (edge * (1.0 - grime) as f32 - 0.3 * seams + 0.1 * blotch).max(0.2)
+    }
+
+    /// Points along a line through the plan, as a column's pixels are.
+    fn points() -> impl Iterator<Item = (f64, f64)> {
+        (0..20_000).map(|k| {
+            let t = f64::from(k) * 0.000_731;
+            (-3.1 + t * 0.83, 12.7 - t * 0.41)
+        })
+    }
+
+    #[test]
+    fn the_cached_textures_match_the_pure_ones() {
+        let salt = 0xA5A5_1234;
+        assert_eq!(floor_i32(-0.5), -1);
+        assert_eq!(floor_i32(-2.0), -2);
+        assert_eq!(floor_i32(2.999), 2);
+        let mut floor = Floor::new(salt);
+        let mut noise = Noise::new(salt);
+        for (x, y) in points() {
+            assert_eq!(value_noise(x, y, salt), noise_ref(x, y, salt));
+            assert_eq!(noise.at(x, y), noise_ref(x, y, salt));
+            let pixel_m = 0.001 + (x * 0.01).abs();
+            assert_eq!(
+                floor.at(x, y, pixel_m),
+                floor_ref(x, y, pixel_m, salt),
+                "{x} {y}"
+            );
+        }
+        for s in [-7.31, -0.6, 0.0, 0.004, 1.2, 3.77, 15.02] {
+            for (half, pixel_m) in [(0.4, 0.002), (1.1, 0.01)] {
+                let mut wall = Wall::new(s, pixel_m, salt);
+                let mut machine = Machine::new(s / 20.0, half, 0.05, pixel_m, salt);
+                let mut line = NoiseLine::new(s, salt);
+                for k in 0..3000 {
+                    let h = 3.0 - f64::from(k) * 0.001;
+                    assert_eq!(line.at(h), noise_ref(s, h, salt));
+                    assert_eq!(wall.at(h), wall_ref(s, h, pixel_m, salt), "{s} {h}");
+                    assert_eq!(
+                        machine.at(h),
+                        machine_ref(s / 20.0, half, h, 0.05, pixel_m, salt),
+                        "{s} {h}"
+                    );
+                }
+            }
+        }
+    }
 }
