@@ -409,7 +409,8 @@ fn texture(
     use super::solid_box::BoxStyle;
     use super::texture as tx;
     // Height above the floor of row i on a vertical face at Z-depth z.
-    let height = |i: usize, z: f64| m.height_m - (i as f64 + 0.5 - m.cy_px) * z / m.fy_px;
+    // (z / f_y, per span, is the height a row covers there.)
+    let height = |i: usize, z_per_row: f64| m.height_m - (i as f64 + 0.5 - m.cy_px) * z_per_row;
     match span.look {
         Look::Flat => px.fill(a, b, span.rgb),
         Look::Floor => {
@@ -437,7 +438,7 @@ fn texture(
                 }
                 // The wall's foot: a little ambient occlusion.
                 if let Some((wt, cos)) = wall {
-                    let d = (wt - t) * cos / tx::SHADOW_REACH_M;
+                    let d = (wt - t) * cos * (1.0 / tx::SHADOW_REACH_M);
                     if d < 1.0 {
                         shade *= 1.0 - 0.5 * tx::SHADOW_DEPTH * (1.0 - d.max(0.0)).powi(2);
                     }
@@ -450,7 +451,7 @@ fn texture(
             let pixel_m = z_m / m.fy_px;
             let mut wall = tx::Wall::new(s_m, pixel_m, geo.salt);
             for i in a..b {
-                px.set(i, span.rgb, wall.at(height(i, z_m)));
+                px.set(i, span.rgb, wall.at(height(i, pixel_m)));
             }
         }
         Look::Face {
@@ -472,7 +473,7 @@ fn texture(
             match bx.style {
                 BoxStyle::Sensor => {
                     for i in a..b {
-                        let v = height(i, z_m) - bottom;
+                        let v = height(i, pixel_m) - bottom;
                         match tx::sensor_face(u_m, v, half_m, tall, facing, salt) {
                             tx::SensorPixel::Housing(k) => px.set(i, span.rgb, k),
                             tx::SensorPixel::Label(k) => px.set(i, paper, k),
@@ -484,7 +485,7 @@ fn texture(
                     let on_rib = u_m.rem_euclid(f64::from(rib)) < 0.012_f64.max(pixel_m);
                     let mut noise = tx::NoiseLine::new(u_m * 8.0, salt);
                     for i in a..b {
-                        let hh = height(i, z_m);
+                        let hh = height(i, pixel_m);
                         let k = if top - hh < 0.035 {
                             0.72
                         } else if top - hh < 0.045 {
@@ -503,14 +504,14 @@ fn texture(
                     let r = half_m.min(tall / 2.0);
                     let mid = bottom + tall / 2.0;
                     for i in a..b {
-                        let k = tx::hose_reel(u_m, height(i, z_m) - mid, r).unwrap_or(0.6);
+                        let k = tx::hose_reel(u_m, height(i, pixel_m) - mid, r).unwrap_or(0.6);
                         px.set(i, span.rgb, k);
                     }
                 }
                 BoxStyle::Paint => {
                     let mut noise = tx::NoiseLine::new(u_m * 12.0, salt);
                     for i in a..b {
-                        let n = noise.at(height(i, z_m) * 12.0);
+                        let n = noise.at(height(i, pixel_m) * 12.0);
                         px.set(i, span.rgb, 0.85 + 0.3 * n);
                     }
                 }
@@ -519,7 +520,7 @@ fn texture(
                     let zip = u_m.abs() < 0.006_f64.max(pixel_m / 2.0);
                     let mut noise = tx::NoiseLine::new(u_m * 6.0, salt);
                     for i in a..b {
-                        let hh = height(i, z_m);
+                        let hh = height(i, pixel_m);
                         let k = if top - hh < 0.07 {
                             0.7
                         } else if zip {
@@ -533,7 +534,7 @@ fn texture(
                 BoxStyle::Pipe => {
                     let along_u = half_m * 2.0 >= tall;
                     for i in a..b {
-                        let hh = height(i, z_m);
+                        let hh = height(i, pixel_m);
                         // Across the pipe: -1..1; the cylinder's shading.
                         let (x, along) = if along_u {
                             ((hh - bottom) / tall * 2.0 - 1.0, u_m)
@@ -553,7 +554,7 @@ fn texture(
                 BoxStyle::Machine | BoxStyle::Plain => {
                     let mut face = tx::Machine::new(u_m, half_m, bottom, pixel_m, salt);
                     for i in a..b {
-                        px.set(i, span.rgb, face.at(height(i, z_m)));
+                        px.set(i, span.rgb, face.at(height(i, pixel_m)));
                     }
                 }
             }

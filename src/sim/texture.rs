@@ -53,11 +53,15 @@ pub fn cell_random(x: i32, y: i32, salt: u32) -> f32 {
 }
 
 /// `x.floor()` as an integer, without the libm call `f64::floor` is on
-/// x86-64's baseline (no SSE4.1): exact for |x| < 2^31.
+/// x86-64's baseline (no SSE4.1) nor the saturating checks of `as`:
+/// adding 1.5·2^52 rounds x to an integer held in the low mantissa bits.
+/// Exact for |x| < 2^31 (garbage, but no panic, for NaN).
 #[inline]
 fn floor_i32(x: f64) -> i32 {
-    let i = x as i32;
-    i - i32::from(f64::from(i) > x)
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let t = x + MAGIC;
+    let nearest = t.to_bits() as i32;
+    nearest - i32::from(t - MAGIC > x)
 }
 
 /// The smoothstep weight of a lattice coordinate's fraction.
@@ -179,7 +183,7 @@ fn off_grid_of(x: f64, n: i32, pitch: f64) -> f64 {
 /// How far `x` is from the nearest multiple of `pitch`, in the same units.
 #[inline]
 fn off_grid(x: f64, pitch: f64) -> f64 {
-    off_grid_of(x, floor_i32(x / pitch), pitch)
+    off_grid_of(x, floor_i32(x * (1.0 / pitch)), pitch)
 }
 
 /// A seam line `width` wide, `off` away from the pixel; faded out when a
@@ -227,7 +231,7 @@ impl Floor {
     /// grain. `pixel_m` is how much floor a pixel covers there.
     #[inline]
     pub fn at(&mut self, x: f64, y: f64, pixel_m: f64) -> f32 {
-        let tile = (floor_i32(x / TILE_M), floor_i32(y / TILE_M));
+        let tile = (floor_i32(x * (1.0 / TILE_M)), floor_i32(y * (1.0 / TILE_M)));
         if tile != self.tile {
             self.tile = tile;
             self.tint = cell_random(tile.0, tile.1, self.salt);
@@ -237,7 +241,7 @@ impl Floor {
             SEAM_M,
             pixel_m,
         ));
-        let stain = self.stain.at(x / 1.7, y / 1.7);
+        let stain = self.stain.at(x * (1.0 / 1.7), y * (1.0 / 1.7));
         let stain = (stain - 0.62).max(0.0) * 0.9;
         let grain = self.grain.at(x * 9.0, y * 9.0) - 0.5;
         (1.0 + 0.06 * (self.tint - 0.5) - 0.35 * seams - stain + 0.06 * grain).max(0.2)
