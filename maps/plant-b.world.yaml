@@ -64,7 +64,7 @@ sensors:
     radio_range_m: 8
     data: { quantity: velocity_rms, unit: mm/s, sample_rate_hz: 1, values: [4.4, 4.1, 4.6, 4.9, 4.5, 4.8] }
 obstacles:
-  - { name: pallet, x_m: 2.8, y_m: 4.2, width_m: 0.8, depth_m: 0.6, height_m: 0.15 }
+  - { name: pallet, x_m: 1.6, y_m: 3.3, width_m: 0.8, depth_m: 0.6, height_m: 0.15 }
   - { name: cable tray, x_m: 7.6, y_m: 3.4, width_m: 0.15, depth_m: 1.0, height_m: 0.08 }
 distractors:
   - { name: blue jacket, x_m: 0.08, y_m: 2.6, width_m: 0.12, depth_m: 0.45, height_m: 0.75, z_m: 0.55, color_rgb: [25, 55, 150] }

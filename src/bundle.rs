@@ -110,6 +110,19 @@ impl Bundle {
         standoff_m: f64,
         from: (f64, f64),
     ) -> Option<(f64, f64)> {
+        self.approach_point_avoiding(sx, sy, standoff_m, from, &|_, _| false)
+    }
+
+    /// [`Bundle::approach_point`], also leaving out the cells `blocked` says
+    /// are taken (what the lidar and bumper found since the map was made).
+    pub fn approach_point_avoiding(
+        &self,
+        sx: f64,
+        sy: f64,
+        standoff_m: f64,
+        from: (f64, f64),
+        blocked: &dyn Fn(usize, usize) -> bool,
+    ) -> Option<(f64, f64)> {
         let g = &self.map.grid;
         let r = ((standoff_m + 1.0) / g.resolution_m).ceil() as isize;
         let (scx, scy) = g.world_to_cell(sx, sy)?;
@@ -118,7 +131,11 @@ impl Bundle {
         for dy in -r..=r {
             for dx in -r..=r {
                 let (cx, cy) = (scx as isize + dx, scy as isize + dy);
-                if cx < 0 || cy < 0 || !self.usable_cell(cx as usize, cy as usize) {
+                if cx < 0
+                    || cy < 0
+                    || !self.usable_cell(cx as usize, cy as usize)
+                    || blocked(cx as usize, cy as usize)
+                {
                     continue;
                 }
                 let (x, y) = g.cell_to_world(cx as usize, cy as usize);

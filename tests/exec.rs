@@ -57,17 +57,23 @@ fn route_mission_runs_to_success() {
     );
 }
 
+/// The sensors a run read, sorted.
+fn sensors_read(rep: &serde_json::Value) -> Vec<String> {
+    let mut read: Vec<String> = rep["readings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["sensor"].as_str().unwrap().to_string())
+        .collect();
+    read.sort();
+    read
+}
+
 #[test]
 fn known_sensors_are_all_read() {
     let (r, rep, _) = exec("missions/known-sensors.mis", "known");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
-    let mut read: Vec<&str> = rep["readings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x["sensor"].as_str().unwrap())
-        .collect();
-    read.sort();
+    let read = sensors_read(&rep);
     assert_eq!(
         read,
         ["compressor-1", "conveyor-1", "motor-1", "pump-1"],
@@ -103,13 +109,7 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
     let (r, rep, dir) = exec("missions/plant.mis", "plant");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     assert_eq!(rep["outcome"], "succeeded");
-    let mut read: Vec<&str> = rep["readings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x["sensor"].as_str().unwrap())
-        .collect();
-    read.sort();
+    let read = sensors_read(&rep);
     // pump-2 is only in the inventory: the camera placed it, BLE named it.
     assert_eq!(
         read,
@@ -154,13 +154,7 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
 fn plant_b_finds_its_three_unsurveyed_sensors_and_no_distractor() {
     let (r, rep, _) = exec("missions/plant-b.mis", "plant-b");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
-    let mut read: Vec<&str> = rep["readings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x["sensor"].as_str().unwrap())
-        .collect();
-    read.sort();
+    let read = sensors_read(&rep);
     assert_eq!(
         read,
         [

@@ -82,10 +82,19 @@ impl Goto {
                 let (sx, sy) = ctx
                     .sensor_position(&id)
                     .ok_or_else(|| format!("sensor `{id}` has no known position"))?;
+                // Not where the lidar or the bumper found something the map lacks.
+                let mut seen = ctx.nav.bundle.traversable.clone();
+                ctx.nav.obstacles.apply(
+                    &mut seen,
+                    crate::plan::Footprint {
+                        radius_m: ctx.settings.profile.footprint_radius_m,
+                    },
+                );
+                let blocked = |cx: usize, cy: usize| !seen.is_free(cx, cy);
                 let stand = ctx
                     .nav
                     .bundle
-                    .approach_point(sx, sy, *standoff_m, (here.x_m, here.y_m))
+                    .approach_point_avoiding(sx, sy, *standoff_m, (here.x_m, here.y_m), &blocked)
                     .ok_or_else(|| {
                         format!("no free place within {standoff_m} m of sensor `{id}`")
                     })?;

@@ -25,6 +25,11 @@ const KNOWN_WITHIN_M: f64 = 0.5;
 /// at 0.5 m and 5 % at 2 m, DESIGN.md §2, taken over a box's median).
 const SIGHTING_SIGMA_M: f64 = 0.03;
 const SIGHTING_SIGMA_PER_M2: f64 = 0.01;
+/// A sensor hangs on a surface that faces the floor: one placed farther
+/// than this from any free cell of the map (behind a wall, inside a
+/// machine) was placed from a wrong pose, and is dropped. Rover's choice:
+/// 4 map cells.
+const ON_A_SURFACE_M: f64 = 0.2;
 /// Detections nearer than this are not placed: the D435's depth starts at
 /// 0.2 m (DESIGN.md §2). The far limit is the profile's `detection_range_m`.
 const MIN_RANGE_M: f64 = 0.2;
@@ -150,7 +155,12 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
     let tracks = ctx.nav.sensors.fusion.sensors();
     let mut new_ids = Vec::new();
     let mut known_ids = Vec::new();
+    let mut dropped = 0;
     for tr in tracks {
+        if !near_free_floor(&bundle.map.grid, tr.x_m, tr.y_m) {
+            dropped += 1;
+            continue;
+        }
         let known = bundle
             .places
             .sensors
@@ -209,6 +219,11 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
     if !known_ids.is_empty() {
         line += &format!(" ({})", known_ids.join(", "));
     }
+    if dropped > 0 {
+        line += &format!(
+            ", {dropped} dropped (placed more than {ON_A_SURFACE_M} m from the floor: behind a wall, so seen from a wrong pose)"
+        );
+    }
     if new_ids.is_empty() {
         line += ", no new sensor";
     } else {
@@ -225,6 +240,20 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
         line += &format!(", new: {}", new.join(", "));
     }
     line
+}
+
+/// Whether a free cell of the map lies within `ON_A_SURFACE_M` of (x, y).
+fn near_free_floor(grid: &crate::map::OccupancyGrid, x_m: f64, y_m: f64) -> bool {
+    let r = (ON_A_SURFACE_M / grid.resolution_m).ceil() as isize;
+    let Some((cx, cy)) = grid.world_to_cell(x_m, y_m) else {
+        return false;
+    };
+    (-r..=r).any(|dy| {
+        (-r..=r).any(|dx| {
+            let (x, y) = (cx as isize + dx, cy as isize + dy);
+            x >= 0 && y >= 0 && (dx * dx + dy * dy) <= r * r && grid.is_free(x as usize, y as usize)
+        })
+    })
 }
 
 /// `detect sensors [spin A]`: turn on the spot through A, looking.

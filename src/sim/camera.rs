@@ -97,18 +97,17 @@ pub struct CameraModel {
 impl CameraModel {
     pub fn from_profile(profile: &RobotProfile) -> CameraModel {
         let c = &profile.camera;
-        let width_px = c.width_px as usize;
-        let height_px = c.height_px as usize;
-        let fx_px = width_px as f64 / 2.0 / (c.field_of_view_deg.to_radians() / 2.0).tan();
+        // The same pinhole the detector places sightings with.
+        let g = crate::vision::geometry::CameraGeometry::from_profile(profile);
         CameraModel {
-            width_px,
-            height_px,
-            fx_px,
-            fy_px: fx_px,
-            cx_px: width_px as f64 / 2.0,
-            cy_px: height_px as f64 / 2.0,
-            height_m: c.height_m,
-            forward_m: profile.footprint_radius_m - c.behind_bumper_m,
+            width_px: c.width_px as usize,
+            height_px: c.height_px as usize,
+            fx_px: g.fx_px,
+            fy_px: g.fy_px,
+            cx_px: g.cx_px,
+            cy_px: g.cy_px,
+            height_m: g.height_m,
+            forward_m: g.forward_m,
             depth_min_m: c.depth_min_m,
             depth_max_m: c.depth_max_m,
             frame_rate_hz: c.frame_rate_hz,
