@@ -174,11 +174,6 @@ pub fn detect_cmd(args: &DetectArgs) -> Outcome {
         depth_m,
     };
     let camera = &profile.camera;
-    let stage_one = crate::modules::detector::HsvDetector {
-        range: camera.sensor_hsv,
-        min_area_px: camera.min_blob_area_px,
-        field_of_view_rad: camera.field_of_view_deg.to_radians(),
-    };
     // Every candidate, with its score and whether it passes.
     let (candidates, threshold) = match kind {
         DetectorKind::Mobilenet => {
@@ -198,7 +193,10 @@ pub fn detect_cmd(args: &DetectArgs) -> Outcome {
                 }
             }
         }
-        _ => (stage_one.candidates(&frame), 0.0),
+        _ => (
+            crate::modules::detector::HsvDetector::new(camera).candidates(&frame),
+            0.0,
+        ),
     };
     let geometry = crate::vision::geometry::CameraGeometry::from_profile(&profile);
     let rows: Vec<serde_json::Value> = candidates

@@ -50,11 +50,7 @@ pub fn new_detector(
 ) -> Result<Box<dyn Detector>, String> {
     match kind {
         DetectorKind::None => Ok(Box::new(NoDetector)),
-        DetectorKind::Hsv => Ok(Box::new(HsvDetector {
-            range: camera.sensor_hsv,
-            min_area_px: camera.min_blob_area_px,
-            field_of_view_rad: camera.field_of_view_deg.to_radians(),
-        })),
+        DetectorKind::Hsv => Ok(Box::new(HsvDetector::new(camera))),
         DetectorKind::Mobilenet => Ok(Box::new(MobilenetDetector::start(camera, workspace)?)),
     }
 }
@@ -68,6 +64,15 @@ pub struct HsvDetector {
 }
 
 impl HsvDetector {
+    /// Stage one with this camera's thresholds and field of view.
+    pub fn new(camera: &CameraProfile) -> HsvDetector {
+        HsvDetector {
+            range: camera.sensor_hsv,
+            min_area_px: camera.min_blob_area_px,
+            field_of_view_rad: camera.field_of_view_deg.to_radians(),
+        }
+    }
+
     /// Stage one: every blue region big enough, as a detection of score 1.
     pub fn candidates(&self, frame: &CameraFrame) -> Vec<Detection> {
         let mask = segment_rgb(
@@ -131,11 +136,7 @@ impl MobilenetDetector {
         };
         let library = find_onnxruntime(workspace)?;
         Ok(MobilenetDetector {
-            stage_one: HsvDetector {
-                range: camera.sensor_hsv,
-                min_area_px: camera.min_blob_area_px,
-                field_of_view_rad: camera.field_of_view_deg.to_radians(),
-            },
+            stage_one: HsvDetector::new(camera),
             classifier: SensorClassifier::load(&library, &model, &bytes)?,
             threshold,
             failures: 0,
@@ -144,7 +145,6 @@ impl MobilenetDetector {
 
     /// Every candidate with the network's score, kept or not.
     pub fn scored(&mut self, frame: &CameraFrame) -> Result<Vec<Detection>, String> {
-        let mut found = self.stage_one.candidates(frame);
         if frame.rgb.len() != frame.width * frame.height * 3 {
             return Err(format!(
                 "a {} x {} frame needs {} RGB bytes, it has {}",
@@ -154,6 +154,7 @@ impl MobilenetDetector {
                 frame.rgb.len()
             ));
         }
+        let mut found = self.stage_one.candidates(frame);
         let crops: Vec<Vec<u8>> = found
             .iter()
             .map(|d| crop_rgb(frame.width, frame.height, &frame.rgb, d.box_px))
