@@ -140,7 +140,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Find the sensor blue in an image (stage one of the sensor detector).
+    /// The camera: sensors, free floor, and what the simulated camera sees.
     Vision {
         #[command(subcommand)]
         command: VisionCommand,
@@ -159,6 +159,26 @@ enum VisionCommand {
         image: PathBuf,
         #[arg(long, value_name = "OUT")]
         png: PathBuf,
+        /// A robot profile (YAML); default: the seed robot.
+        #[arg(long, value_name = "PROFILE")]
+        robot: Option<PathBuf>,
+    },
+    /// The seed's free-floor pipeline on an image (median, Canny,
+    /// sidefill, morphology): the free floor drawn over it, and where each
+    /// column's free floor ends, on the floor plane.
+    FreeSpace {
+        image: PathBuf,
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+        /// The aligned depth image (16-bit PNG, mm): edges with nothing
+        /// rising above them are floor markings, filled past.
+        #[arg(long, value_name = "DEPTH.png")]
+        depth: Option<PathBuf>,
+        /// Also write the free-floor mask (255 free).
+        #[arg(long, value_name = "OUT")]
+        mask: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
         /// A robot profile (YAML); default: the seed robot.
         #[arg(long, value_name = "PROFILE")]
         robot: Option<PathBuf>,
@@ -306,6 +326,24 @@ pub fn main() -> ExitCode {
         Command::Vision {
             command: VisionCommand::Segment { image, png, robot },
         } => crate::cmd::vision::segment_cmd(&image, &png, robot.as_deref()),
+        Command::Vision {
+            command:
+                VisionCommand::FreeSpace {
+                    image,
+                    png,
+                    depth,
+                    mask,
+                    json,
+                    robot,
+                },
+        } => crate::cmd::vision::free_space_cmd(&crate::cmd::vision::FreeSpaceArgs {
+            image,
+            png,
+            depth,
+            mask,
+            json,
+            robot,
+        }),
         Command::Vision {
             command:
                 VisionCommand::Frame {

@@ -153,6 +153,23 @@ pub struct CameraProfile {
     /// and a sensor stays in view for many of them, so 5 Hz loses nothing
     /// the fusion needs and costs a third of 15 Hz.
     pub detect_rate_hz: f64,
+    /// Downward tilt of the optical axis. The seed's camera is level: at
+    /// 15 cm it sees the floor from 45 cm ahead (thesis §8.2).
+    pub pitch_deg: f64,
+    /// How often the free-floor pipeline runs while the robot drives
+    /// (≤ `frame_rate_hz`). Rover's choice: at 2.5 km/h the robot moves
+    /// 0.35 m between frames, less than the 2 m the camera layer covers.
+    pub obstacle_rate_hz: f64,
+    /// The camera layer marks obstacles only this near: beyond, a pixel
+    /// row spans many centimetres of floor and the pose error grows.
+    /// Rover's choice, the lidar layer's `max_mark_range_m`.
+    pub obstacle_range_m: f64,
+    /// Something whose face rises this far above the floor, per the
+    /// depth image, is an obstacle; lower edges are floor markings.
+    /// Rover's choice: five times the depth noise's height error at 2 m.
+    pub obstacle_min_height_m: f64,
+    /// The seed's free-floor pipeline.
+    pub free_floor: crate::vision::free_floor::FreeFloorParams,
 }
 
 /// LQR path follower (DESIGN.md §3.2, thesis §5).
@@ -249,6 +266,11 @@ impl Default for CameraProfile {
             },
             min_blob_area_px: 30.0,
             detect_rate_hz: 5.0,
+            pitch_deg: 0.0,
+            obstacle_rate_hz: 2.0,
+            obstacle_range_m: 2.0,
+            obstacle_min_height_m: 0.025,
+            free_floor: Default::default(),
         }
     }
 }
@@ -337,6 +359,44 @@ impl RobotProfile {
                     "`camera.detect_rate_hz` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
                     self.camera.frame_rate_hz
                 ),
+            ));
+        }
+        let rate = self.camera.obstacle_rate_hz;
+        if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
+            return Err(Diagnostic::file_error(
+                path,
+                format!(
+                    "`camera.obstacle_rate_hz` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
+                    self.camera.frame_rate_hz
+                ),
+            ));
+        }
+        let c = &self.camera;
+        if !(c.pitch_deg.is_finite() && c.pitch_deg.abs() < 60.0) {
+            return Err(Diagnostic::file_error(
+                path,
+                format!(
+                    "`camera.pitch_deg` must lie between -60 and 60, not {}",
+                    c.pitch_deg
+                ),
+            ));
+        }
+        if !(c.obstacle_range_m.is_finite() && c.obstacle_range_m > 0.0) {
+            return Err(Diagnostic::file_error(
+                path,
+                "`camera.obstacle_range_m` must be a positive number of metres",
+            ));
+        }
+        if !(c.obstacle_min_height_m.is_finite() && c.obstacle_min_height_m > 0.0) {
+            return Err(Diagnostic::file_error(
+                path,
+                "`camera.obstacle_min_height_m` must be a positive number of metres",
+            ));
+        }
+        if let Err(e) = c.free_floor.check() {
+            return Err(Diagnostic::file_error(
+                path,
+                format!("`camera.free_floor`: {e}"),
             ));
         }
         if self.encoder_ticks_per_wheel_rev == 0 {

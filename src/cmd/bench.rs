@@ -11,8 +11,9 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 /// `rover bench`: each mission twice, into a temporary run folder: with no
-/// camera at all, and as `exec` runs it (frames rendered and run through
-/// the detector while a step looks, at the camera's rate).
+/// camera at all, and as `exec` runs it (frames rendered for the obstacle
+/// layer while the robot drives, and run through the detector while a
+/// step looks, each at its rate).
 pub fn run(missions: &[PathBuf]) -> Outcome {
     let defaults = [
         PathBuf::from("missions/known-sensors.mis"),
@@ -49,7 +50,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
         };
         let mut cells = Vec::new();
         let mut sim_s = 0.0;
-        for camera in [false, super::exec::uses_camera(&checked)] {
+        for camera in [false, true] {
             let (mut sim, truth_layout) =
                 match simulator(&checked, mission, None, None, None, camera) {
                     Ok(s) => s,

@@ -82,7 +82,8 @@ pub fn exec(args: ExecArgs) -> Outcome {
         args.sim.as_deref(),
         args.seed,
         resume.as_ref(),
-        uses_camera(&checked),
+        // The camera's obstacle layer runs whenever the robot drives.
+        true,
     ) {
         Ok(s) => s,
         Err(o) => return o,
@@ -132,16 +133,6 @@ pub fn exec(args: ExecArgs) -> Outcome {
         RunOutcome::Succeeded => Outcome::Ok,
         _ => Outcome::Invalid,
     }
-}
-
-/// Whether a run of this mission takes camera frames: a step looks
-/// (`sweep`, `detect`) and the robot's detector is not `none`.
-pub(super) fn uses_camera(checked: &check::Checked) -> bool {
-    checked.robot.module_set().detector != crate::modules::DetectorKind::None
-        && checked
-            .plan
-            .slots_used()
-            .contains(&crate::modules::Slot::Detector)
 }
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's

@@ -274,6 +274,137 @@ pub fn detect_cmd(args: &DetectArgs) -> Outcome {
     Outcome::Ok
 }
 
+pub struct FreeSpaceArgs {
+    pub image: PathBuf,
+    pub png: PathBuf,
+    pub depth: Option<PathBuf>,
+    pub mask: Option<PathBuf>,
+    pub json: bool,
+    pub robot: Option<PathBuf>,
+}
+
+/// `rover vision free-space IMAGE --png OUT`: the seed's free-floor
+/// pipeline on one image, its fill drawn over the image, and where each
+/// column's free floor ends on the floor plane (the profile's camera, its
+/// intrinsics scaled to the image's size).
+pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
+    use crate::vision::floor::{FloorSettings, floor_view};
+    let (mut profile, img) = match (load_profile(args.robot.as_deref()), load_image(&args.image)) {
+        (Ok(p), Ok(i)) => (p, i),
+        (Err(o), _) | (_, Err(o)) => return o,
+    };
+    let (width, height) = img.dimensions();
+    profile.camera.width_px = width;
+    profile.camera.height_px = height;
+    let depth_m = match &args.depth {
+        Some(d) => match load_depth(d, width, height) {
+            Ok(v) => Some(v),
+            Err(o) => return o,
+        },
+        None => None,
+    };
+    let geometry = crate::vision::geometry::CameraGeometry::from_profile(&profile);
+    let settings = FloorSettings::from_profile(&profile);
+    let view = floor_view(
+        &geometry,
+        width,
+        height,
+        img.as_raw(),
+        depth_m.as_deref(),
+        &settings,
+    );
+    if let Some(out) = &args.mask
+        && let Err(o) = write_png(
+            &image::DynamicImage::ImageLuma8(view.free.mask.clone()),
+            out,
+        )
+    {
+        return o;
+    }
+    // Free floor tinted green, Canny's edges white, and a dot where each
+    // sampled column's free floor ends: red on an obstacle, yellow not.
+    let mut canvas = img.clone();
+    for (p, (m, e)) in canvas
+        .pixels_mut()
+        .zip(view.free.mask.pixels().zip(view.free.edges.pixels()))
+    {
+        if e.0[0] != 0 {
+            *p = image::Rgb([255, 255, 255]);
+        } else if m.0[0] != 0 {
+            p.0 = [p.0[0] / 2, p.0[1] / 2 + 100, p.0[2] / 2];
+        }
+    }
+    let tops = view.free.top_rows();
+    for c in &view.columns {
+        let v = tops[c.u_px as usize].min(height - 1);
+        let colour = if c.obstacle {
+            image::Rgb([230, 0, 0])
+        } else {
+            image::Rgb([240, 200, 0])
+        };
+        imageproc::drawing::draw_filled_circle_mut(
+            &mut canvas,
+            (c.u_px as i32, v as i32),
+            2,
+            colour,
+        );
+    }
+    if let Err(o) = write_png(&image::DynamicImage::ImageRgb8(canvas), &args.png) {
+        return o;
+    }
+    let free_px = view.free.mask.pixels().filter(|p| p.0[0] != 0).count();
+    let obstacles = view.columns.iter().filter(|c| c.obstacle).count();
+    if args.json {
+        let columns: Vec<serde_json::Value> = view
+            .columns
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "u_px": c.u_px,
+                    "top_row_px": tops[c.u_px as usize],
+                    "free_to_robot": { "forward_m": c.free_to_m.0, "left_m": c.free_to_m.1 },
+                    "obstacle": c.obstacle,
+                })
+            })
+            .collect();
+        let out = serde_json::json!({
+            "image": args.image.display().to_string(),
+            "depth": args.depth.as_ref().map(|d| d.display().to_string()),
+            "free_fraction": free_px as f64 / f64::from(width * height),
+            "range_m": settings.range_m,
+            "columns": columns,
+            "obstacle_columns": obstacles,
+        });
+        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+        return Outcome::Ok;
+    }
+    let nearest = view
+        .columns
+        .iter()
+        .filter(|c| c.obstacle)
+        .map(|c| c.free_to_m.0.hypot(c.free_to_m.1))
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "{}: {:.1} % of the image is free floor; {obstacles} of {} sampled columns end at an obstacle within {} m{}{}; written to {}",
+        args.image.display(),
+        100.0 * free_px as f64 / f64::from(width * height),
+        view.columns.len(),
+        settings.range_m,
+        if nearest.is_finite() {
+            format!(", the nearest {nearest:.2} m from the robot's centre")
+        } else {
+            String::new()
+        },
+        if depth_m.is_none() {
+            " (no depth: every edge counts, as in the seed)"
+        } else {
+            ""
+        },
+        args.png.display()
+    );
+    Outcome::Ok
+}
+
 /// `rover vision frame WORLD --pose X,Y,DEG --png OUT`: what the simulated
 /// camera sees from a pose (the seed robot's camera).
 pub fn frame_cmd(

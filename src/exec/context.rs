@@ -141,6 +141,8 @@ pub struct Navigation {
     pub truth_layout: Option<Rc<crate::map::OccupancyGrid>>,
     /// What the camera has found.
     pub sensors: super::looking::SensorBook,
+    /// The camera's obstacle layer.
+    pub floor: super::floor::FloorCamera,
 }
 
 impl Navigation {

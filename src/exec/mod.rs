@@ -11,6 +11,7 @@
 pub mod actions;
 pub mod context;
 pub mod explore;
+pub mod floor;
 pub mod localize;
 pub mod looking;
 pub mod lower;

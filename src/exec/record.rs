@@ -84,6 +84,9 @@ pub struct Report {
     /// Known sensors the camera saw, and where it placed them.
     #[serde(default)]
     pub sensors_confirmed: Vec<ConfirmedSensor>,
+    /// What the camera's obstacle layer saw.
+    #[serde(default)]
+    pub floor_camera: super::floor::FloorCameraStats,
 }
 
 /// A known sensor the camera saw: its place in the bundle and the camera's estimate.

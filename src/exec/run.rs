@@ -130,6 +130,7 @@ pub fn run(
                 modules: set,
                 sensors_detected: detected_before,
                 sensors_confirmed: Vec::new(),
+                floor_camera: Default::default(),
             };
             run_dir.write_report(&report)?;
             return Ok(report);
@@ -167,6 +168,7 @@ pub fn run(
             },
             truth_layout: options.truth_layout.clone().map(Rc::new),
             sensors: SensorBook::with_detected(profile, detected_before),
+            floor: super::floor::FloorCamera::new(profile),
         },
         record: RunRecord {
             run: run_dir,
@@ -243,10 +245,19 @@ pub fn run(
         ctx.update_odometry();
         // Frames are rendered when taken: only while a step looks, at the
         // rate it needs.
-        if ctx.nav.sensors.frame_due(now)
+        let looking = ctx.nav.sensors.frame_due(now);
+        let (l, r) = ctx.link.commanded_mps;
+        let turn_rad_s = (r - l) / profile.wheel_base_m;
+        let floor = ctx.nav.floor.frame_due(now, (l + r) / 2.0, turn_rad_s);
+        if (looking || floor)
             && let Some(frame) = ctx.link.robot.take_frame()
         {
-            super::looking::process_frame(&mut ctx, &frame);
+            if looking {
+                super::looking::process_frame(&mut ctx, &frame);
+            }
+            if floor {
+                super::floor::process_frame(&mut ctx, &frame);
+            }
         }
         if std::mem::take(&mut ctx.nav.bundle_changed) {
             let nav = &mut ctx.nav;
@@ -349,6 +360,19 @@ pub fn run(
         modules: set,
         sensors_detected: ctx.nav.sensors.detected.clone(),
         sensors_confirmed: confirmed_sensors(&ctx),
+        floor_camera: super::floor::FloorCameraStats {
+            obstacle_cells_m: ctx
+                .nav
+                .obstacles
+                .camera_cells()
+                .into_iter()
+                .map(|(cx, cy)| {
+                    let (x, y) = ctx.nav.bundle.map.grid.cell_to_world(cx, cy);
+                    [x, y]
+                })
+                .collect(),
+            ..ctx.nav.floor.stats.clone()
+        },
     };
     ctx.record.run.write_report(&report)?;
     Ok(report)

@@ -23,7 +23,7 @@ pub use brushfire::{brushfire, brushfire_workspace};
 pub use distance::distance_transform;
 pub use grid_astar::{GridPath, grid_astar};
 pub use inflate::{Footprint, Traversability, nearest_free};
-pub use obstacle_layer::ObstacleLayer;
+pub use obstacle_layer::{FloorRay, ObstacleLayer};
 pub use planner::{BuildTimes, CellPath, PlanError, RoadmapPlanner, Route, Skeletonize};
 pub use roadmap::{NodeKind, RoadEdge, RoadNode, Roadmap};
 pub use shortcut::{densify, line_of_sight, shortcut};

@@ -3,9 +3,24 @@
 //! threshold from any mapped obstacle, is an obstacle the map does not hold.
 //! Such cells go into a temporary layer over the map; the route is checked
 //! against it and re-planned.
+//!
+//! The camera adds what the lidar's scan plane passes over (not in the
+//! seed, which never fused the two): the floor it sees free clears its
+//! own marks, and where the free floor ends at something standing, that
+//! cell is marked ([`ObstacleLayer::add_floor_view`]). Lidar beams do not
+//! clear camera marks: they pass above a low obstacle.
 
 use super::{Footprint, Traversability};
 use crate::map::OccupancyGrid;
+
+/// One ray of the camera's floor view, in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorRay {
+    pub from: (f64, f64),
+    pub to: (f64, f64),
+    /// Something stands at `to`.
+    pub obstacle: bool,
+}
 
 #[derive(Debug, Clone)]
 pub struct ObstacleLayer {
@@ -13,6 +28,12 @@ pub struct ObstacleLayer {
     pub height: usize,
     /// Hits per cell; a cell counts once it has `min_hits`.
     hits: Vec<u16>,
+    /// The camera's evidence per cell: up when an obstacle is seen there,
+    /// down when the floor there is seen free; counts from `camera_min_hits`.
+    camera: Vec<u8>,
+    /// Frames that must agree before the camera's obstacle is believed.
+    /// Rover's choice: 2 frames, half a second apart at 2 Hz.
+    pub camera_min_hits: u8,
     /// Readings this close to a mapped obstacle agree with the map. Not in
     /// the seed (it names "a threshold"); two cells at 5 cm.
     pub agree_distance_m: f64,
@@ -30,6 +51,8 @@ impl ObstacleLayer {
             width: grid.width,
             height: grid.height,
             hits: vec![0; grid.width * grid.height],
+            camera: vec![0; grid.width * grid.height],
+            camera_min_hits: 2,
             agree_distance_m: 0.15,
             min_hits: 3,
             max_mark_range_m: 2.0,
@@ -102,12 +125,90 @@ impl ObstacleLayer {
         }
     }
 
+    /// One camera frame's view of the floor, in the map frame: for each
+    /// ray, the floor is free from `from` to `to`, and with `obstacle`
+    /// something stands at `to`. Marks near a mapped obstacle agree with
+    /// the map and are dropped, as the lidar's. Returns the cells that
+    /// became obstacles.
+    pub fn add_floor_view(
+        &mut self,
+        grid: &OccupancyGrid,
+        rays: &[FloorRay],
+    ) -> Vec<(usize, usize)> {
+        let reach = (self.agree_distance_m / grid.resolution_m).ceil() as isize;
+        let mut seen: Vec<usize> = rays
+            .iter()
+            .filter(|r| r.obstacle)
+            .filter_map(|r| grid.world_to_cell(r.to.0, r.to.1))
+            .filter(|&(cx, cy)| {
+                !(-reach..=reach).any(|dy| {
+                    (-reach..=reach).any(|dx| {
+                        let (nx, ny) = (cx as isize + dx, cy as isize + dy);
+                        nx >= 0 && ny >= 0 && !grid.is_free(nx as usize, ny as usize)
+                    })
+                })
+            })
+            .map(|(cx, cy)| cy * self.width + cx)
+            .collect();
+        seen.sort_unstable();
+        seen.dedup();
+        // Clear what was seen free, short of each ray's end cell, and not
+        // the cells this frame marks.
+        let step_m = grid.resolution_m / 2.0;
+        for r in rays {
+            let end = grid.world_to_cell(r.to.0, r.to.1);
+            let (dx, dy) = (r.to.0 - r.from.0, r.to.1 - r.from.1);
+            let n = (dx.hypot(dy) / step_m).ceil() as usize;
+            for k in 0..n {
+                let t = k as f64 / n as f64;
+                let Some(c) = grid.world_to_cell(r.from.0 + t * dx, r.from.1 + t * dy) else {
+                    continue;
+                };
+                if Some(c) == end {
+                    break;
+                }
+                let i = c.1 * self.width + c.0;
+                if seen.binary_search(&i).is_err() {
+                    self.camera[i] = self.camera[i].saturating_sub(1);
+                }
+            }
+        }
+        let mut new = Vec::new();
+        for i in seen {
+            let was = self.is_obstacle_at(i);
+            // Capped, so a moved obstacle fades after a few free views.
+            self.camera[i] = (self.camera[i] + 1).min(self.camera_min_hits + 2);
+            if !was && self.is_obstacle_at(i) {
+                new.push((i % self.width, i / self.width));
+            }
+        }
+        new
+    }
+
+    fn is_obstacle_at(&self, i: usize) -> bool {
+        self.hits[i] >= self.min_hits || self.camera[i] >= self.camera_min_hits
+    }
+
     pub fn is_obstacle(&self, cx: usize, cy: usize) -> bool {
-        cx < self.width && cy < self.height && self.hits[cy * self.width + cx] >= self.min_hits
+        cx < self.width && cy < self.height && self.is_obstacle_at(cy * self.width + cx)
+    }
+
+    /// Cells only the camera holds as obstacles, as (x, y) cell indices.
+    pub fn camera_cells(&self) -> Vec<(usize, usize)> {
+        (0..self.hits.len())
+            .filter(|&i| self.camera[i] >= self.camera_min_hits && self.hits[i] < self.min_hits)
+            .map(|i| (i % self.width, i / self.width))
+            .collect()
+    }
+
+    pub fn camera_count(&self) -> usize {
+        self.camera_cells().len()
     }
 
     pub fn count(&self) -> usize {
-        self.hits.iter().filter(|&&h| h >= self.min_hits).count()
+        (0..self.hits.len())
+            .filter(|&i| self.is_obstacle_at(i))
+            .count()
     }
 
     /// Block every cell within the footprint of a detected obstacle.
@@ -153,5 +254,40 @@ mod tests {
         assert_eq!(layer.count(), 1);
         let (cx, cy) = g.world_to_cell(1.0, 1.0).unwrap();
         assert!(layer.is_obstacle(cx, cy));
+    }
+
+    #[test]
+    fn the_camera_marks_after_two_views_and_free_views_clear_it() {
+        let mut g = OccupancyGrid::filled(40, 40, 0.05, 0);
+        for y in 0..40 {
+            g.set(39, y, 100);
+        }
+        let mut layer = ObstacleLayer::new(&g);
+        let tray = FloorRay {
+            from: (0.3, 1.0),
+            to: (1.0, 1.0),
+            obstacle: true,
+        };
+        // The wall base, seen as an obstacle too, agrees with the map.
+        let wall = FloorRay {
+            from: (0.3, 1.5),
+            to: (1.93, 1.5),
+            obstacle: true,
+        };
+        assert!(layer.add_floor_view(&g, &[tray, wall]).is_empty());
+        assert_eq!(layer.add_floor_view(&g, &[tray, wall]).len(), 1);
+        assert_eq!((layer.count(), layer.camera_count()), (1, 1));
+        // Lidar beams over it do not clear it; seeing the floor free does.
+        layer.add_scan(&g, (0.5, 1.0, 0.0), 0.0, 0.0, &[1.45], 4.0);
+        assert_eq!(layer.count(), 1);
+        let gone = FloorRay {
+            from: (0.3, 1.0),
+            to: (1.5, 1.0),
+            obstacle: false,
+        };
+        for _ in 0..4 {
+            layer.add_floor_view(&g, &[gone]);
+        }
+        assert_eq!(layer.count(), 0);
     }
 }

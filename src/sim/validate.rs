@@ -134,6 +134,12 @@ pub(crate) fn profile(p: &RobotProfile, o: &SimOptions) -> Result<(), SimError> 
             return Err(profile_error(field, "must be a positive number"));
         }
     }
+    if p.camera.pitch_deg != 0.0 {
+        return Err(profile_error(
+            "camera.pitch_deg",
+            "must be 0: the simulator renders a level camera only",
+        ));
+    }
     if !(positive(p.footprint_radius_m) && p.footprint_radius_m <= 5.0) {
         return Err(profile_error("footprint_radius_m", "must lie in 0..5 m"));
     }

@@ -1,13 +1,16 @@
-//! Vision: finding the blue BLE sensors in camera frames. Data in, data
-//! out: no I/O, no missions.
+//! Vision: the blue BLE sensors and the free floor in camera frames. Data
+//! in, data out: no I/O, no missions.
 //!
-//! Built so far: stage one of the seed's pipeline ([`hsv`]: HSV
-//! segmentation and contours), also the `hsv` detector module. Not built
-//! yet (the vision issue): the neural second stage, the free-floor
-//! obstacle pipeline, and detections placed on the map.
+//! - Sensors: stage one ([`hsv`]: HSV segmentation and contours), stage
+//!   two ([`crop`], [`classifier`]: MobileNetV2 through ONNX Runtime),
+//!   placed with the depth ([`geometry`]) and fused ([`fusion`]).
+//! - Floor: the seed's free-floor pipeline ([`free_floor`]) and, with the
+//!   floor homography and the depth, what stands on the floor ([`floor`]).
 
 pub mod classifier;
 pub mod crop;
+pub mod floor;
+pub mod free_floor;
 pub mod fusion;
 pub mod geometry;
 pub mod hsv;

@@ -1,0 +1,115 @@
+//! The camera as an obstacle sensor (not in the seed, which never fused
+//! it with the lidar): while the robot drives, the run loop takes a frame
+//! at `camera.obstacle_rate_hz`; the free-floor pipeline, the floor
+//! homography and the depth ([`crate::vision::floor`]) say how far the
+//! floor is free in each column and what stands where it ends; the rays go
+//! into the obstacle layer beside the lidar's, so the planner avoids both.
+//! Low obstacles under the lidar's scan plane (a cable tray) are seen
+//! before the bumper finds them.
+
+use super::context::ExecContext;
+use crate::plan::FloorRay;
+use crate::robot::CameraFrame;
+use crate::vision::floor::{FloorSettings, floor_view};
+use crate::vision::geometry::CameraGeometry;
+use serde::Serialize;
+
+/// Slower than this is standing (rover's choice: a tenth of the seed's
+/// slowest reliable speed, 0.5 km/h).
+const MIN_SPEED_MPS: f64 = 0.014;
+/// Faster turns take no floor frames (rover's choice: 20°/s).
+const MAX_TURN_RAD_S: f64 = 0.35;
+
+/// What the camera layer did in a run (`report.json` `floor_camera`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct FloorCameraStats {
+    pub frames: u64,
+    /// Cells the camera made obstacles that the lidar had not.
+    pub cells_marked: u64,
+    /// At the end of the run: the centres of the cells only the camera
+    /// holds as obstacles (what stands below the lidar's scan plane).
+    pub obstacle_cells_m: Vec<[f64; 2]>,
+}
+
+pub struct FloorCamera {
+    geometry: CameraGeometry,
+    settings: FloorSettings,
+    period_s: f64,
+    next_frame_s: f64,
+    pub stats: FloorCameraStats,
+}
+
+impl FloorCamera {
+    pub fn new(profile: &crate::profile::RobotProfile) -> FloorCamera {
+        FloorCamera {
+            geometry: CameraGeometry::from_profile(profile),
+            settings: FloorSettings::from_profile(profile),
+            period_s: 1.0 / profile.camera.obstacle_rate_hz,
+            next_frame_s: 0.0,
+            stats: FloorCameraStats::default(),
+        }
+    }
+
+    /// Whether the run loop takes a frame for the floor now: only while
+    /// the robot drives (commanded `speed_mps` forward or back), not while
+    /// it turns fast (`turn_rad_s`), at the layer's rate. Turning, the
+    /// frame is smeared and the heading's error from the wheels' slack is
+    /// largest, which put walls' bases tens of centimetres off; and a
+    /// robot turning on the spot drives into nothing.
+    pub fn frame_due(&mut self, now_s: f64, speed_mps: f64, turn_rad_s: f64) -> bool {
+        let driving = speed_mps.abs() > MIN_SPEED_MPS && turn_rad_s.abs() < MAX_TURN_RAD_S;
+        if !driving || now_s + 1e-9 < self.next_frame_s {
+            return false;
+        }
+        self.next_frame_s = now_s + self.period_s;
+        true
+    }
+}
+
+/// The run loop's part: one frame's floor view into the obstacle layer.
+pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
+    let (Ok(width), Ok(height)) = (u32::try_from(frame.width), u32::try_from(frame.height)) else {
+        return;
+    };
+    let cam = &ctx.nav.floor;
+    let depth = (!frame.depth_m.is_empty()).then_some(frame.depth_m.as_slice());
+    let view = floor_view(
+        &cam.geometry,
+        width,
+        height,
+        &frame.rgb,
+        depth,
+        &cam.settings,
+    );
+    let pose = ctx.pose();
+    let (s, c) = pose.theta_rad.sin_cos();
+    let to_map = |(f, l): (f64, f64)| (pose.x_m + c * f - s * l, pose.y_m + s * f + c * l);
+    let rays: Vec<FloorRay> = view
+        .columns
+        .iter()
+        .map(|col| FloorRay {
+            from: to_map(col.nearest_m),
+            to: to_map(col.free_to_m),
+            obstacle: col.obstacle,
+        })
+        .collect();
+    let nav = &mut ctx.nav;
+    let new = nav.obstacles.add_floor_view(&nav.bundle.map.grid, &rays);
+    nav.floor.stats.frames += 1;
+    if !new.is_empty() {
+        nav.floor.stats.cells_marked += new.len() as u64;
+        nav.obstacles_changed = true;
+        let grid = &nav.bundle.map.grid;
+        let cells: Vec<[f64; 2]> = new
+            .iter()
+            .map(|&(cx, cy)| {
+                let (x, y) = grid.cell_to_world(cx, cy);
+                [x, y]
+            })
+            .collect();
+        let now = ctx.link.now_s();
+        ctx.record.run.trace(&serde_json::json!({
+            "t": now, "event": "camera_obstacle", "cells_m": cells, "pose": pose,
+        }));
+    }
+}
