@@ -114,7 +114,10 @@ impl Bundle {
     }
 
     /// [`Bundle::approach_point`], also leaving out the cells `blocked` says
-    /// are taken (what the lidar and bumper found since the map was made).
+    /// are taken (what the lidar, the camera and the bumper found since the
+    /// map was made). Cells with [`CLEARANCE_MARGIN_M`] to spare round the
+    /// footprint come first: a standoff hard by a machine's corner is
+    /// bumped into with the path follower's few centimetres of error.
     pub fn approach_point_avoiding(
         &self,
         sx: f64,
@@ -124,9 +127,24 @@ impl Bundle {
         blocked: &dyn Fn(usize, usize) -> bool,
     ) -> Option<(f64, f64)> {
         let g = &self.map.grid;
+        let roomy_cells =
+            ((self.footprint_radius_m + CLEARANCE_MARGIN_M) / g.resolution_m).ceil() as isize;
+        let roomy = |cx: isize, cy: isize| {
+            (-roomy_cells..=roomy_cells).all(|dy| {
+                (-roomy_cells..=roomy_cells).all(|dx| {
+                    let (x, y) = (cx + dx, cy + dy);
+                    dx * dx + dy * dy > roomy_cells * roomy_cells
+                        || (x >= 0
+                            && y >= 0
+                            && g.is_free(x as usize, y as usize)
+                            && !blocked(x as usize, y as usize))
+                })
+            })
+        };
         let r = ((standoff_m + 1.0) / g.resolution_m).ceil() as isize;
         let (scx, scy) = g.world_to_cell(sx, sy)?;
-        let mut on_ring: Option<(f64, (f64, f64))> = None;
+        // (travel, point) on the ring, roomy first; (miss, point) nearest it.
+        let mut on_ring: [Option<(f64, (f64, f64))>; 2] = [None, None];
         let mut nearest_ring: Option<(f64, (f64, f64))> = None;
         for dy in -r..=r {
             for dx in -r..=r {
@@ -141,15 +159,18 @@ impl Bundle {
                 let (x, y) = g.cell_to_world(cx as usize, cy as usize);
                 let miss = (((x - sx).powi(2) + (y - sy).powi(2)).sqrt() - standoff_m).abs();
                 let travel = ((x - from.0).powi(2) + (y - from.1).powi(2)).sqrt();
-                if miss <= g.resolution_m && on_ring.is_none_or(|(t, _)| travel < t) {
-                    on_ring = Some((travel, (x, y)));
+                if miss <= g.resolution_m {
+                    let k = usize::from(!roomy(cx, cy));
+                    if on_ring[k].is_none_or(|(t, _)| travel < t) {
+                        on_ring[k] = Some((travel, (x, y)));
+                    }
                 }
                 if nearest_ring.is_none_or(|(m, _)| miss < m) {
                     nearest_ring = Some((miss, (x, y)));
                 }
             }
         }
-        on_ring.or(nearest_ring).map(|(_, p)| p)
+        on_ring[0].or(on_ring[1]).or(nearest_ring).map(|(_, p)| p)
     }
 }
 

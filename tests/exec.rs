@@ -19,9 +19,34 @@ fn route_mission_runs_to_success() {
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     assert_eq!(rep["outcome"], "succeeded");
     assert!(r.stdout.contains("succeeded"), "{}", r.stdout);
-    // The cable tray is lower than the lidar's scan plane: the bumper finds
-    // it, the robot backs off and plans round it.
-    assert!(rep["collisions"].as_u64().unwrap() <= 2, "{rep}");
+    // The cable tray is lower than the lidar's scan plane: the camera sees
+    // it standing on the floor, and the robot plans round it untouched.
+    assert_eq!(rep["collisions"], 0, "{rep}");
+    let world = rover::world::World::load(Path::new("maps/plant.world.yaml")).unwrap();
+    let cells = camera_cells(&rep);
+    let near = |name: &str, x: f64, y: f64| {
+        world.obstacles.iter().filter(|b| b.name == name).any(|b| {
+            (x - b.x_m).abs() < b.width_m / 2.0 + 0.1 && (y - b.y_m).abs() < b.depth_m / 2.0 + 0.1
+        })
+    };
+    let on_tray = cells
+        .iter()
+        .filter(|c| near("cable tray", c.0, c.1))
+        .count();
+    // The tray is 1.2 m long: 24 cells at 5 cm along it.
+    assert!(
+        on_tray >= 12,
+        "{on_tray} of {} camera cells on the tray: {cells:?}",
+        cells.len()
+    );
+    let elsewhere = cells
+        .iter()
+        .filter(|c| !world.obstacles.iter().any(|b| near(&b.name, c.0, c.1)))
+        .count();
+    assert!(
+        elsewhere <= 3,
+        "{elsewhere} camera cells away from any obstacle: {cells:?}"
+    );
     let read = &rep["steps"]
         .as_array()
         .unwrap()
@@ -55,6 +80,16 @@ fn route_mission_runs_to_success() {
         rep["distance_m"].as_f64().unwrap(),
         rep["max_cross_track_error_m"].as_f64().unwrap()
     );
+}
+
+/// The cells only the camera held as obstacles at the end of a run.
+fn camera_cells(rep: &serde_json::Value) -> Vec<(f64, f64)> {
+    rep["floor_camera"]["obstacle_cells_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c[0].as_f64().unwrap(), c[1].as_f64().unwrap()))
+        .collect()
 }
 
 /// The sensors a run read, sorted.

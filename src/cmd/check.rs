@@ -73,7 +73,20 @@ fn render_summary(s: &summary::Summary, warnings: usize) -> String {
         .iter()
         .map(|m| format!("{} {}", m.slot.name(), m.module))
         .collect();
-    let _ = writeln!(out, "  modules {}\n", modules.join(", "));
+    let _ = writeln!(out, "  modules {}", modules.join(", "));
+    let _ = writeln!(
+        out,
+        "  camera  obstacles while driving ({} Hz){}\n",
+        s.camera_obstacle_rate_hz,
+        if s.steps.iter().any(|r| r.uses_camera) {
+            format!(
+                "; sensors in the steps marked [camera] ({} Hz)",
+                s.camera_detect_rate_hz
+            )
+        } else {
+            String::new()
+        }
+    );
     let _ = writeln!(
         out,
         "  {:>4}  {:<44} {:>9} {:>9}",

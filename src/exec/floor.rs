@@ -56,9 +56,22 @@ impl FloorCamera {
     /// frame is smeared and the heading's error from the wheels' slack is
     /// largest, which put walls' bases tens of centimetres off; and a
     /// robot turning on the spot drives into nothing.
-    pub fn frame_due(&mut self, now_s: f64, speed_mps: f64, turn_rad_s: f64) -> bool {
+    /// With `frame_taken` (a looking step takes one now anyway), a frame
+    /// up to half a period early is used, which saves a render.
+    pub fn frame_due(
+        &mut self,
+        now_s: f64,
+        speed_mps: f64,
+        turn_rad_s: f64,
+        frame_taken: bool,
+    ) -> bool {
         let driving = speed_mps.abs() > MIN_SPEED_MPS && turn_rad_s.abs() < MAX_TURN_RAD_S;
-        if !driving || now_s + 1e-9 < self.next_frame_s {
+        let early_s = if frame_taken {
+            self.period_s / 2.0
+        } else {
+            0.0
+        };
+        if !driving || now_s + early_s + 1e-9 < self.next_frame_s {
             return false;
         }
         self.next_frame_s = now_s + self.period_s;

@@ -248,7 +248,10 @@ pub fn run(
         let looking = ctx.nav.sensors.frame_due(now);
         let (l, r) = ctx.link.commanded_mps;
         let turn_rad_s = (r - l) / profile.wheel_base_m;
-        let floor = ctx.nav.floor.frame_due(now, (l + r) / 2.0, turn_rad_s);
+        let floor = ctx
+            .nav
+            .floor
+            .frame_due(now, (l + r) / 2.0, turn_rad_s, looking);
         if (looking || floor)
             && let Some(frame) = ctx.link.robot.take_frame()
         {

@@ -26,6 +26,10 @@ pub struct Summary {
     pub known_sensors: usize,
     /// The module each slot the plan uses runs, from the robot profile.
     pub modules: Vec<ModuleUse>,
+    /// How often the camera's obstacle layer takes a frame while the robot drives.
+    pub camera_obstacle_rate_hz: f64,
+    /// How often the detector takes a frame in a step that looks.
+    pub camera_detect_rate_hz: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -93,6 +97,8 @@ pub fn summarize(checked: &Checked) -> Summary {
             .bundle
             .as_ref()
             .map_or(0, |b| b.places.sensors.len()),
+        camera_obstacle_rate_hz: checked.robot.camera.obstacle_rate_hz,
+        camera_detect_rate_hz: checked.robot.camera.detect_rate_hz,
         modules: {
             let set = checked.robot.module_set();
             plan.slots_used()

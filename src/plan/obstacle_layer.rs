@@ -13,6 +13,10 @@
 use super::{Footprint, Traversability};
 use crate::map::OccupancyGrid;
 
+/// The camera clears its marks only this far short of where it sees the
+/// free floor end. Rover's choice: three cells.
+const CAMERA_CLEAR_SHORT_M: f64 = 0.15;
+
 /// One ray of the camera's floor view, in the map frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FloorRay {
@@ -152,21 +156,25 @@ impl ObstacleLayer {
             .collect();
         seen.sort_unstable();
         seen.dedup();
-        // Clear what was seen free, short of each ray's end cell, and not
-        // the cells this frame marks.
+        // Clear what was seen free, short of each ray's end by
+        // `CAMERA_CLEAR_SHORT_M` (where an obstacle's boundary falls varies
+        // by a cell or two from frame to frame: clearing up to it riddled
+        // a seen tray with gaps the planner drove through), and not the
+        // cells this frame marks.
         let step_m = grid.resolution_m / 2.0;
         for r in rays {
-            let end = grid.world_to_cell(r.to.0, r.to.1);
             let (dx, dy) = (r.to.0 - r.from.0, r.to.1 - r.from.1);
-            let n = (dx.hypot(dy) / step_m).ceil() as usize;
-            for k in 0..n {
-                let t = k as f64 / n as f64;
+            let len = dx.hypot(dy);
+            if len <= CAMERA_CLEAR_SHORT_M {
+                continue;
+            }
+            let n = ((len - CAMERA_CLEAR_SHORT_M) / step_m).ceil() as usize;
+            let k_len = (len - CAMERA_CLEAR_SHORT_M) / len;
+            for k in 0..=n {
+                let t = k_len * k as f64 / n.max(1) as f64;
                 let Some(c) = grid.world_to_cell(r.from.0 + t * dx, r.from.1 + t * dy) else {
                     continue;
                 };
-                if Some(c) == end {
-                    break;
-                }
                 let i = c.1 * self.width + c.0;
                 if seen.binary_search(&i).is_err() {
                     self.camera[i] = self.camera[i].saturating_sub(1);
