@@ -45,6 +45,11 @@ camera:
   sensor_hsv: { low: [100, 120, 50], high: [130, 255, 255] }   # rover's: OpenCV HSV, H 0..180
   min_blob_area_px: 30             # rover's: smaller blue specks are noise
   detect_rate_hz: 5                # rover's: frames a looking step runs the detector on
+  pitch_deg: 0                     # seed: level (sees the floor from 45 cm ahead)
+  obstacle_rate_hz: 2              # rover's: free-floor frames while driving
+  obstacle_range_m: 2.0            # rover's: the camera marks obstacles this near
+  obstacle_min_height_m: 0.025     # rover's: a face this high over the floor is an obstacle
+  free_floor: { median_px: 5, canny_low: 50, canny_high: 150, open_width_px: 7, erode_px: 3 }   # rover's sizes for the seed's steps
 control:
   lqr_q_diag: [0.5, 0.5, 1.0]
   lqr_q_diag_sim: [0.3, 0.3, 1.0]

@@ -92,6 +92,22 @@ fn bad_sidecars_are_positioned_errors() {
         ("world", "[unclosed\n", "f.yaml"),
         ("robot", "wheel_base_m: -1\n", "positive"),
         ("robot", "lidar: { max_range_mm: 4 }\n", "f.yaml:1:"),
+        (
+            "robot",
+            "camera: { obstacle_rate_hz: 30 }\n",
+            "`camera.obstacle_rate_hz` must be above 0 and at most",
+        ),
+        (
+            "robot",
+            "camera: { free_floor: { median_px: 4 } }\n",
+            "`median_px` must be odd",
+        ),
+        (
+            "robot",
+            "camera: { free_floor: { canny_low: 200 } }\n",
+            "at most `canny_high`",
+        ),
+        ("robot", "camera: { pitch_deg: 75 }\n", "`camera.pitch_deg`"),
     ];
     for (i, (kind, text, want)) in cases.iter().enumerate() {
         let p = write(&format!("sidecar-{i}"), text);

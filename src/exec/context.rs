@@ -33,6 +33,12 @@ use std::rc::Rc;
 
 /// The blackboard key of the sensor a `for each sensor` is at.
 pub const CURRENT_SENSOR: &str = "sensor";
+/// A path this close to a newly seen obstacle (beyond the footprint) is
+/// re-planned: an obstacle's cells lie up to half a cell inside its face,
+/// and the follower strays a few centimetres. Rover's choice: half the
+/// planner's clearance margin, so a route planned with the margin is kept.
+const NEW_OBSTACLE_MARGIN_M: f64 = crate::bundle::CLEARANCE_MARGIN_M / 2.0;
+
 /// Size of the obstacle a bumper contact puts in the obstacle layer. Not in the seed.
 pub const BUMP_OBSTACLE_RADIUS_M: f64 = 0.15;
 /// How long to reverse after a contact, at the slowest reliable speed (≈ 0.2 m). Not in the seed.
@@ -167,8 +173,9 @@ impl Navigation {
         })
     }
 
-    /// Whether a path (map points) passes through a detected obstacle,
-    /// checked only when the lidar has added any since the last call.
+    /// Whether a path (map points) passes through a detected obstacle, or
+    /// within [`NEW_OBSTACLE_MARGIN_M`] of it, checked only when the lidar
+    /// or the camera has added any since the last call.
     pub fn path_blocked(&mut self, points: &[(f64, f64)], footprint_radius_m: f64) -> bool {
         if !std::mem::take(&mut self.obstacles_changed) {
             return false;
@@ -177,7 +184,7 @@ impl Navigation {
         self.obstacles.apply(
             &mut t,
             crate::plan::Footprint {
-                radius_m: footprint_radius_m,
+                radius_m: footprint_radius_m + NEW_OBSTACLE_MARGIN_M,
             },
         );
         let grid = &self.bundle.map.grid;

@@ -17,8 +17,9 @@ use serde::Serialize;
 /// Slower than this is standing (rover's choice: a tenth of the seed's
 /// slowest reliable speed, 0.5 km/h).
 const MIN_SPEED_MPS: f64 = 0.014;
-/// Faster turns take no floor frames (rover's choice: 20°/s).
-const MAX_TURN_RAD_S: f64 = 0.35;
+/// Faster turns take no floor frames (rover's choice: 60°/s; the robot
+/// drives its curves at up to 70°/s, and must see what lies round them).
+const MAX_TURN_RAD_S: f64 = 1.05;
 
 /// What the camera layer did in a run (`report.json` `floor_camera`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
@@ -52,10 +53,10 @@ impl FloorCamera {
 
     /// Whether the run loop takes a frame for the floor now: only while
     /// the robot drives (commanded `speed_mps` forward or back), not while
-    /// it turns fast (`turn_rad_s`), at the layer's rate. Turning, the
-    /// frame is smeared and the heading's error from the wheels' slack is
-    /// largest, which put walls' bases tens of centimetres off; and a
-    /// robot turning on the spot drives into nothing.
+    /// it turns on the spot or fast (`turn_rad_s`), at the layer's rate.
+    /// Turning on the spot, the frame is smeared and the heading's error
+    /// from the wheels' slack is largest, which put walls' bases tens of
+    /// centimetres off; and a robot turning on the spot drives into nothing.
     /// With `frame_taken` (a looking step takes one now anyway), a frame
     /// up to half a period early is used, which saves a render.
     pub fn frame_due(

@@ -103,6 +103,50 @@ pub fn rises_above_floor(
     false
 }
 
+/// Where the free-floor fill runs onto something standing, per the depth
+/// (two pixels in a row higher than `min_height_m` over the floor: a face
+/// with no edge at its foot, such as a box's side reaching the image's
+/// bottom, which the seed's sidefill takes for floor): the fill is cut
+/// there. Returns, per column, the cut's ground point in the robot frame.
+/// Pixels with no depth (nearer than the sensor's minimum, as the floor at
+/// the bottom rows may be) are left as they are.
+fn cut_at_faces(
+    free: &mut FreeFloor,
+    geometry: &CameraGeometry,
+    depth_m: &[f32],
+    min_height_m: f64,
+) -> Vec<Option<(f64, f64)>> {
+    let (w, h) = (free.mask.width(), free.mask.height());
+    let tops = free.top_rows();
+    let mask: &mut [u8] = &mut free.mask;
+    (0..w)
+        .map(|u| {
+            let uc = f64::from(u) + 0.5;
+            let rising = |v: u32| {
+                let z = f64::from(depth_m[(v * w + u) as usize]);
+                (z > 0.0)
+                    .then(|| geometry.to_robot(uc, f64::from(v) + 0.5, z))
+                    .filter(|p| p.2 > min_height_m)
+            };
+            let mut v = h;
+            while v > tops[u as usize] {
+                v -= 1;
+                let Some(p) = rising(v) else {
+                    continue;
+                };
+                if v > 0 && rising(v - 1).is_none() {
+                    continue;
+                }
+                for row in 0..=v {
+                    mask[(row * w + u) as usize] = 0;
+                }
+                return Some((p.0, p.1));
+            }
+            None
+        })
+        .collect()
+}
+
 /// The camera's view of the floor in one frame; `depth_m`, when given,
 /// must hold one value per pixel (else it is ignored).
 pub fn floor_view(
@@ -117,7 +161,11 @@ pub fn floor_view(
     let floor_marking = |u: u32, v: u32| {
         depth.is_some_and(|d| !rises_above_floor(geometry, width, d, u, v, settings.min_height_m))
     };
-    let free = free_floor(width, height, rgb, &settings.params, floor_marking);
+    let mut free = free_floor(width, height, rgb, &settings.params, floor_marking);
+    let faces = match depth {
+        Some(d) => cut_at_faces(&mut free, geometry, d, settings.min_height_m),
+        None => vec![None; width as usize],
+    };
     let tops = free.top_rows();
     let horizon = geometry.horizon_row();
     let step = settings.column_step_px.max(1);
@@ -125,13 +173,30 @@ pub fn floor_view(
     for u in (0..width).step_by(step as usize) {
         let top = tops[u as usize];
         let uc = f64::from(u) + 0.5;
+        let Some(nearest) = geometry.floor_point(uc, f64::from(height) - 0.5) else {
+            continue;
+        };
+        // The depth found a face in the fill: it stands there (beyond the
+        // range, the floor is free up to the range).
+        if let Some(at) = faces[u as usize] {
+            let d = at.0.hypot(at.1);
+            let near = d <= settings.range_m;
+            let start = if top >= height { at } else { nearest };
+            let k = if near { 1.0 } else { settings.range_m / d };
+            if near || nearest.0.hypot(nearest.1) < settings.range_m {
+                columns.push(ColumnView {
+                    u_px: u,
+                    nearest_m: start,
+                    free_to_m: (at.0 * k, at.1 * k),
+                    obstacle: near,
+                });
+            }
+            continue;
+        }
         // The bottom row is not free floor: the camera cannot tell.
         if top >= height {
             continue;
         }
-        let Some(nearest) = geometry.floor_point(uc, f64::from(height) - 0.5) else {
-            continue;
-        };
         let far = |p: (f64, f64)| p.0.hypot(p.1) > settings.range_m;
         let clip = |p: (f64, f64)| {
             let d = p.0.hypot(p.1);
@@ -246,6 +311,29 @@ mod tests {
         let blind = floor_view(&g, 128, 96, &rgb, None, &settings);
         let c = blind.columns[2];
         assert!(c.obstacle && c.free_to_m.0 < 0.1 + 0.26, "{c:?}");
+    }
+
+    #[test]
+    fn a_face_with_no_edge_at_its_foot_is_an_obstacle_with_depth() {
+        // A box's side fills the image's lower half, no floor in view: the
+        // seed's sidefill takes it for floor; the depth says it stands 0.5 m ahead.
+        let g = level();
+        let (w, h) = (128u32, 96u32);
+        let rgb = vec![120u8; (w * h * 3) as usize];
+        let depth = vec![0.5f32; (w * h) as usize];
+        let settings = FloorSettings {
+            params: FreeFloorParams::default(),
+            range_m: 2.0,
+            min_height_m: 0.025,
+            column_step_px: 16,
+        };
+        let blind = floor_view(&g, w, h, &rgb, None, &settings);
+        assert!(blind.columns.iter().all(|c| !c.obstacle));
+        let view = floor_view(&g, w, h, &rgb, Some(&depth), &settings);
+        assert_eq!(view.columns.len(), 8);
+        for c in &view.columns {
+            assert!(c.obstacle && (c.free_to_m.0 - 0.6).abs() < 1e-9, "{c:?}");
+        }
     }
 
     #[test]
