@@ -29,7 +29,7 @@ HIGH = np.array([130, 255, 255])
 
 def main():
     for path in sorted(FIXTURES.glob("*.png")):
-        if ".mask-" in path.name:
+        if "-opencv" in path.name:  # this script's and free_floor_reference.py's outputs
             continue
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)

@@ -4,9 +4,15 @@
 //! pixel, on simulator frames and on real photographs. The references are
 //! made by `scripts/vision_reference.py`; the images' sources are in
 //! `tests/fixtures/vision/SOURCES.md`.
+//!
+//! The free-floor pipeline (`rover::vision::free_floor`) against OpenCV
+//! too: the grey equals `cvtColor(COLOR_RGB2GRAY)`, the edges
+//! `Canny(medianBlur(grey, 5), 50, 150)`, and the mask the same pipeline in
+//! OpenCV and numpy, references from `scripts/free_floor_reference.py`.
 
 mod common;
 use common::*;
+use rover::vision::free_floor::{FreeFloorParams, canny, free_floor, median_blur, to_grey};
 use rover::vision::{blobs, segment};
 
 const IMAGES: [&str; 4] = ["plant-pump-1", "plant-blue-bin", "astronaut", "coffee"];
@@ -356,4 +362,145 @@ fn the_built_in_model_keeps_the_sensor_and_rejects_the_bin() {
     let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     assert!(!v["candidates"].as_array().unwrap().is_empty(), "{v}");
     assert_eq!(v["sensors"], 0, "{v}");
+}
+
+/// Every colour fixture, the simulator's and the photographs.
+const FREE_FLOOR_IMAGES: [&str; 7] = [
+    "plant-pump-1",
+    "plant-pump-1-textured",
+    "plant-blue-bin",
+    "plant-cable-tray",
+    "plant-pallet",
+    "astronaut",
+    "coffee",
+];
+
+fn opencv_reference(name: &str, what: &str) -> image::GrayImage {
+    image::open(fixture(&format!("{name}.{what}-opencv.png")))
+        .unwrap_or_else(|e| {
+            panic!("{name}.{what}-opencv.png: {e} (scripts/free_floor_reference.py)")
+        })
+        .to_luma8()
+}
+
+fn differing(a: &image::GrayImage, b: &image::GrayImage) -> usize {
+    assert_eq!(a.dimensions(), b.dimensions());
+    a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+}
+
+#[test]
+fn grey_equals_opencv_rgb2gray() {
+    for name in FREE_FLOOR_IMAGES {
+        let img = rgb(name);
+        let grey = to_grey(img.width(), img.height(), img.as_raw());
+        let differ = differing(&grey, &opencv_reference(name, "grey"));
+        println!("{name}: {differ} grey pixels differ from OpenCV");
+        assert_eq!(differ, 0, "{name}");
+    }
+}
+
+#[test]
+fn canny_edges_equal_opencv() {
+    let p = FreeFloorParams::default();
+    for name in FREE_FLOOR_IMAGES {
+        let img = rgb(name);
+        let grey = to_grey(img.width(), img.height(), img.as_raw());
+        let edges = canny(&median_blur(&grey, p.median_px), p.canny_low, p.canny_high);
+        let reference = opencv_reference(name, "edges");
+        let differ = differing(&edges, &reference);
+        let on = reference.pixels().filter(|q| q.0[0] != 0).count();
+        println!("{name}: {on} OpenCV edge pixels, {differ} pixels differ");
+        assert_eq!(differ, 0, "{name}");
+    }
+}
+
+#[test]
+fn free_floor_mask_matches_opencv() {
+    let p = FreeFloorParams::default();
+    for name in FREE_FLOOR_IMAGES {
+        let img = rgb(name);
+        let ours = free_floor(img.width(), img.height(), img.as_raw(), &p, |_, _| false).mask;
+        let theirs = opencv_reference(name, "free-floor");
+        assert_eq!(ours.dimensions(), theirs.dimensions(), "{name}");
+        let (mut both, mut either) = (0usize, 0usize);
+        for (a, b) in ours.pixels().zip(theirs.pixels()) {
+            let (a, b) = (a.0[0] != 0, b.0[0] != 0);
+            both += usize::from(a && b);
+            either += usize::from(a || b);
+        }
+        let iou = if either == 0 {
+            1.0
+        } else {
+            both as f64 / either as f64
+        };
+        println!(
+            "{name}: free-floor IoU with OpenCV {iou:.6} ({} pixels differ)",
+            differing(&ours, &theirs)
+        );
+        assert!(iou >= 0.99, "{name}: IoU {iou}");
+    }
+}
+
+#[test]
+fn free_space_writes_the_librarys_mask_and_refuses_bad_images() {
+    let dir = temp_dir("vision-free-space");
+    let image = fixture("plant-cable-tray.png");
+    let (png, mask) = (dir.join("out.png"), dir.join("mask.png"));
+    let r = rover(&[
+        "vision",
+        "free-space",
+        image.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--mask",
+        mask.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let img = rgb("plant-cable-tray");
+    let expected = free_floor(
+        img.width(),
+        img.height(),
+        img.as_raw(),
+        &FreeFloorParams::default(),
+        |_, _| false,
+    )
+    .mask;
+    let written = image::open(&mask).unwrap();
+    assert!(
+        matches!(written, image::DynamicImage::ImageLuma8(_)),
+        "one 8-bit channel"
+    );
+    assert_eq!(written.to_luma8(), expected, "--mask is the library's mask");
+    assert!(png.exists());
+
+    let empty = dir.join("zero-bytes.png");
+    std::fs::write(&empty, b"").unwrap();
+    let truncated = dir.join("truncated.png");
+    let bytes = std::fs::read(&image).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    for (file, code, says) in [
+        (dir.join("missing.png"), 2, ""),
+        (empty, 1, "not a readable PNG or JPEG image"),
+        (truncated, 1, "not a readable PNG or JPEG image"),
+    ] {
+        let r = rover(&[
+            "vision",
+            "free-space",
+            file.to_str().unwrap(),
+            "--png",
+            dir.join("never.png").to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, code, "{}: {}", file.display(), r.stderr);
+        assert!(
+            r.stderr.contains(file.to_str().unwrap()) && r.stderr.contains(says),
+            "{}: {}",
+            file.display(),
+            r.stderr
+        );
+        assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    }
+    assert!(
+        !dir.join("never.png").exists(),
+        "nothing written on an error"
+    );
 }
