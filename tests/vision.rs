@@ -400,6 +400,26 @@ fn grey_equals_opencv_rgb2gray() {
 }
 
 #[test]
+fn the_median_network_is_imageprocs_median() {
+    // The fixtures, and small odd sizes where the replicated border is most of the image.
+    let mut images: Vec<image::GrayImage> = FREE_FLOOR_IMAGES
+        .iter()
+        .map(|name| opencv_reference(name, "grey"))
+        .collect();
+    for (w, h) in [(1, 1), (2, 3), (5, 5), (33, 7), (70, 40)] {
+        images.push(image::GrayImage::from_fn(w, h, |x, y| {
+            let hash =
+                (x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_mul(2246822519);
+            image::Luma([(hash >> 24) as u8])
+        }));
+    }
+    for g in images {
+        let reference = imageproc::filter::median_filter(&g, 2, 2);
+        assert_eq!(median_blur(&g, 5), reference, "{:?}", g.dimensions());
+    }
+}
+
+#[test]
 fn canny_edges_equal_opencv() {
     let p = FreeFloorParams::default();
     for name in FREE_FLOOR_IMAGES {

@@ -6,8 +6,8 @@
 //! fill is the farthest floor the camera sees there.
 //!
 //! Each step is OpenCV's, to the pixel where that is cheap to be: the grey
-//! is `COLOR_RGB2GRAY`'s fixed point, the median imageproc's (edge
-//! replicated, as `medianBlur`), Canny a port of OpenCV's (3×3 Sobel with
+//! is `COLOR_RGB2GRAY`'s fixed point, the 5 × 5 median `medianBlur`'s
+//! selection network (edge replicated), Canny a port of OpenCV's (3×3 Sobel with
 //! replicated borders, L1 magnitude, its 22.5°/67.5° sectors in fixed
 //! point, 8-connected hysteresis) — imageproc's `canny` blurs with a
 //! Gaussian first, which the seed replaced by the median — and the
@@ -124,23 +124,90 @@ pub fn to_grey(width: u32, height: u32, rgb: &[u8]) -> GrayImage {
     const R: u32 = 9798;
     const G: u32 = 19235;
     const B: u32 = 3735;
-    let out = rgb
-        .chunks_exact(3)
-        .map(|p| {
-            ((u32::from(p[0]) * R + u32::from(p[1]) * G + u32::from(p[2]) * B + (1 << 14)) >> 15)
-                as u8
-        })
-        .collect();
+    let y = |p: &[u8]| {
+        ((u32::from(p[0]) * R + u32::from(p[1]) * G + u32::from(p[2]) * B + (1 << 14)) >> 15) as u8
+    };
+    let mut out = vec![0u8; rgb.len() / 3];
+    // Whole blocks of 16 pixels, which the compiler vectorises, then the rest.
+    let (blocks, rest) = rgb.split_at(rgb.len() / 48 * 48);
+    let (out_blocks, out_rest) = out.split_at_mut(blocks.len() / 3);
+    for (o, p) in out_blocks.chunks_exact_mut(16).zip(blocks.chunks_exact(48)) {
+        for k in 0..16 {
+            o[k] = y(&p[3 * k..3 * k + 3]);
+        }
+    }
+    for (o, p) in out_rest.iter_mut().zip(rest.chunks_exact(3)) {
+        *o = y(p);
+    }
     GrayImage::from_raw(width, height, out).unwrap_or_default()
 }
 
-/// Median over a `side` × `side` window, the border replicated.
+/// Median over a `side` × `side` window, the border replicated. The 5 × 5
+/// (the seed's) is OpenCV's own method for it: a selection network run on
+/// 16 pixels at a time; other sides are imageproc's (the same medians).
 pub fn median_blur(grey: &GrayImage, side: u32) -> GrayImage {
     let r = side / 2;
-    if r == 0 {
+    if r == 0 || grey.width() == 0 || grey.height() == 0 {
         return grey.clone();
     }
+    if side == 5 {
+        return median5(grey);
+    }
     imageproc::filter::median_filter(grey, r, r)
+}
+
+/// Compare-exchanges, as `(a, b)` pairs, that leave the median of 25
+/// values in position 12 (OpenCV's `medianBlur_SortNet` for 5 × 5; checked
+/// on all 2²⁵ inputs of zeros and ones, which suffices for a comparator
+/// network). A macro, so that each compare-exchange has constant indices
+/// and the 25 rows of lanes stay in vector registers.
+macro_rules! median25 {
+    ($p:ident) => {
+        median25!(@ $p; 1 2, 0 1, 1 2, 4 5, 3 4, 4 5, 0 3, 2 5, 2 3, 1 4, 1 2, 3 4, 7 8, 6 7, 7 8, 10 11, 9 10, 10 11, 6 9, 8 11, 8 9, 7 10, 7 8, 9 10, 0 6, 4 10, 4 6, 2 8, 2 4, 6 8, 1 7, 5 11, 5 7, 3 9, 3 5, 7 9, 1 2, 3 4, 5 6, 7 8, 9 10, 13 14, 12 13, 13 14, 16 17, 15 16, 16 17, 12 15, 14 17, 14 15, 13 16, 13 14, 15 16, 19 20, 18 19, 19 20, 21 22, 23 24, 21 23, 22 24, 22 23, 18 21, 20 23, 20 21, 19 22, 22 24, 19 20, 21 22, 23 24, 12 18, 16 22, 16 18, 14 20, 20 24, 14 16, 18 20, 22 24, 13 19, 17 23, 17 19, 15 21, 15 17, 19 21, 13 14, 15 16, 17 18, 19 20, 21 22, 23 24, 0 12, 8 20, 8 12, 4 16, 16 24, 12 16, 2 14, 10 22, 10 14, 6 18, 6 10, 10 12, 1 13, 9 21, 9 13, 5 17, 13 17, 3 15, 11 23, 11 15, 7 19, 7 11, 11 13, 11 12)
+    };
+    (@ $p:ident; $($a:literal $b:literal),*) => {
+        $({
+            let (lo, hi) = ($p[$a], $p[$b]);
+            for l in 0..lo.len() {
+                $p[$a][l] = lo[l].min(hi[l]);
+                $p[$b][l] = lo[l].max(hi[l]);
+            }
+        })*
+    };
+}
+
+fn median5(grey: &GrayImage) -> GrayImage {
+    const LANES: usize = 16;
+    let (w, h) = (grey.width() as usize, grey.height() as usize);
+    let src = grey.as_raw();
+    let chunks = w.div_ceil(LANES);
+    // Two replicated pixels each side, and slack so every chunk is whole.
+    let pw = chunks * LANES + 4;
+    let mut pad = vec![0u8; pw * (h + 4)];
+    for (py, dst) in pad.chunks_exact_mut(pw).enumerate() {
+        let sy = py.saturating_sub(2).min(h - 1);
+        let row = &src[sy * w..(sy + 1) * w];
+        dst[..2].fill(row[0]);
+        dst[2..2 + w].copy_from_slice(row);
+        dst[2 + w..].fill(row[w - 1]);
+    }
+    let mut out = vec![0u8; w * h];
+    let mut p = [[0u8; LANES]; 25];
+    for y in 0..h {
+        for c in 0..chunks {
+            let x0 = c * LANES;
+            for dy in 0..5 {
+                let row = &pad[(y + dy) * pw + x0..];
+                for dx in 0..5 {
+                    p[dy * 5 + dx].copy_from_slice(&row[dx..dx + LANES]);
+                }
+            }
+            median25!(p);
+            let n = LANES.min(w - x0);
+            out[y * w + x0..y * w + x0 + n].copy_from_slice(&p[12][..n]);
+        }
+    }
+    GrayImage::from_raw(grey.width(), grey.height(), out).unwrap_or_default()
 }
 
 const CANNY_SHIFT: i32 = 15;
@@ -148,7 +215,9 @@ const CANNY_SHIFT: i32 = 15;
 const TG22: i32 = 13573;
 
 /// Canny edges (255) as OpenCV's `Canny(image, low, high)` with aperture
-/// 3 and the L1 gradient.
+/// 3 and the L1 gradient. As OpenCV's, the magnitude and the edge map have
+/// a one-pixel frame (magnitude 0, never an edge), so the non-maximum
+/// suppression and the hysteresis need no tests at the image's border.
 pub fn canny(grey: &GrayImage, low: f64, high: f64) -> GrayImage {
     let (w, h) = (grey.width() as usize, grey.height() as usize);
     if w == 0 || h == 0 {
@@ -157,94 +226,101 @@ pub fn canny(grey: &GrayImage, low: f64, high: f64) -> GrayImage {
     let (low, high) = if low > high { (high, low) } else { (low, high) };
     let (low, high) = (low.floor() as i32, high.floor() as i32);
     let src = grey.as_raw();
-    let at = |x: isize, y: isize| -> i32 {
-        let x = x.clamp(0, w as isize - 1) as usize;
-        let y = y.clamp(0, h as isize - 1) as usize;
-        i32::from(src[y * w + x])
-    };
-    let mut dx = vec![0i32; w * h];
-    let mut dy = vec![0i32; w * h];
-    let mut mag = vec![0i32; w * h];
+    // Sobel, separable, rows and columns replicated: `s` the column sums
+    // (1, 2, 1) and `d` the column differences, one pixel of replication
+    // each side.
+    let mw = w + 2;
+    let mut dx = vec![0i16; w * h];
+    let mut dy = vec![0i16; w * h];
+    let mut mag = vec![0i16; mw * (h + 2)];
+    let mut s = vec![0i16; w + 2];
+    let mut d = vec![0i16; w + 2];
     for y in 0..h {
-        let yi = y as isize;
+        let up = &src[y.saturating_sub(1) * w..][..w];
+        let mid = &src[y * w..][..w];
+        let dn = &src[(y + 1).min(h - 1) * w..][..w];
+        for (((s, d), (&u, &m)), &n) in s[1..=w]
+            .iter_mut()
+            .zip(&mut d[1..=w])
+            .zip(up.iter().zip(mid))
+            .zip(dn)
+        {
+            *s = i16::from(u) + 2 * i16::from(m) + i16::from(n);
+            *d = i16::from(n) - i16::from(u);
+        }
+        (s[0], s[w + 1], d[0], d[w + 1]) = (s[1], s[w], d[1], d[w]);
+        let (dx_row, dy_row) = (&mut dx[y * w..][..w], &mut dy[y * w..][..w]);
+        let mag_row = &mut mag[(y + 1) * mw + 1..][..w];
         for x in 0..w {
-            let xi = x as isize;
-            let (a, b, c) = (at(xi - 1, yi - 1), at(xi, yi - 1), at(xi + 1, yi - 1));
-            let (d, f) = (at(xi - 1, yi), at(xi + 1, yi));
-            let (g, hh, k) = (at(xi - 1, yi + 1), at(xi, yi + 1), at(xi + 1, yi + 1));
-            let gx = (c + 2 * f + k) - (a + 2 * d + g);
-            let gy = (g + 2 * hh + k) - (a + 2 * b + c);
-            let i = y * w + x;
-            dx[i] = gx;
-            dy[i] = gy;
-            mag[i] = gx.abs() + gy.abs();
+            let gx = s[x + 2] - s[x];
+            let gy = d[x] + 2 * d[x + 1] + d[x + 2];
+            dx_row[x] = gx;
+            dy_row[x] = gy;
+            mag_row[x] = gx.abs() + gy.abs();
         }
     }
-    // Outside the image the magnitude is 0, as OpenCV's padded buffers.
-    let m_at = |x: isize, y: isize| -> i32 {
-        if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
-            0
-        } else {
-            mag[y as usize * w + x as usize]
-        }
-    };
-    // 0: not an edge; 1: weak (above low, a local maximum); 2: strong.
-    let mut state = vec![0u8; w * h];
+    // 0: weak (above low, a local maximum); 1: not an edge; 2: strong.
+    let mut map = vec![1u8; mw * (h + 2)];
     let mut stack = Vec::new();
     for y in 0..h {
-        let yi = y as isize;
         for x in 0..w {
-            let i = y * w + x;
-            let m = mag[i];
+            let i = (y + 1) * mw + x + 1;
+            let m = i32::from(mag[i]);
             if m <= low {
                 continue;
             }
-            let xi = x as isize;
-            let (xs, ys) = (dx[i], dy[i]);
+            let (xs, ys) = (i32::from(dx[y * w + x]), i32::from(dy[y * w + x]));
             let ax = xs.abs();
             let ay = ys.abs() << CANNY_SHIFT;
             let tg22x = ax * TG22;
+            let at = |j: usize| i32::from(mag[j]);
             let is_max = if ay < tg22x {
-                m > m_at(xi - 1, yi) && m >= m_at(xi + 1, yi)
+                m > at(i - 1) && m >= at(i + 1)
             } else {
                 let tg67x = tg22x + (ax << (CANNY_SHIFT + 1));
                 if ay > tg67x {
-                    m > m_at(xi, yi - 1) && m >= m_at(xi, yi + 1)
+                    m > at(i - mw) && m >= at(i + mw)
+                } else if (xs ^ ys) < 0 {
+                    m > at(i - mw + 1) && m > at(i + mw - 1)
                 } else {
-                    let s: isize = if (xs ^ ys) < 0 { -1 } else { 1 };
-                    m > m_at(xi - s, yi - 1) && m > m_at(xi + s, yi + 1)
+                    m > at(i - mw - 1) && m > at(i + mw + 1)
                 }
             };
             if !is_max {
                 continue;
             }
             if m > high {
-                state[i] = 2;
+                map[i] = 2;
                 stack.push(i);
             } else {
-                state[i] = 1;
+                map[i] = 0;
             }
         }
     }
+    // Hysteresis, 8-connected; the frame (1) stops it at the border.
     while let Some(i) = stack.pop() {
-        let (x, y) = ((i % w) as isize, (i / w) as isize);
-        for ny in y - 1..=y + 1 {
-            for nx in x - 1..=x + 1 {
-                if nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
-                    continue;
-                }
-                let j = ny as usize * w + nx as usize;
-                if state[j] == 1 {
-                    state[j] = 2;
-                    stack.push(j);
-                }
+        for j in [
+            i - mw - 1,
+            i - mw,
+            i - mw + 1,
+            i - 1,
+            i + 1,
+            i + mw - 1,
+            i + mw,
+            i + mw + 1,
+        ] {
+            if map[j] == 0 {
+                map[j] = 2;
+                stack.push(j);
             }
         }
     }
-    let out = state
-        .iter()
-        .map(|&s| if s == 2 { 255 } else { 0 })
-        .collect();
+    let mut out = vec![0u8; w * h];
+    for (o, m) in out.chunks_exact_mut(w).zip(map.chunks_exact(mw).skip(1)) {
+        for (o, &m) in o.iter_mut().zip(&m[1..=w]) {
+            *o = if m == 2 { 255 } else { 0 };
+        }
+    }
     GrayImage::from_raw(grey.width(), grey.height(), out).unwrap_or_default()
 }
 
@@ -256,34 +332,37 @@ pub fn sidefill(edges: &GrayImage) -> GrayImage {
 
 /// Sidefill where `edge_is_floor(u, v)`, asked at the lowest pixel of each
 /// run of edge pixels in column `u`, may let the fill go on past the run.
+/// Rows are walked from the bottom up, every column at once.
 pub fn sidefill_with(
     edges: &GrayImage,
     mut edge_is_floor: impl FnMut(u32, u32) -> bool,
 ) -> GrayImage {
-    let (w, h) = (edges.width(), edges.height());
+    const FILLING: u8 = 0;
+    const CROSSING: u8 = 1; // a floor marking's run of edge pixels
+    const STOPPED: u8 = 2;
+    let (w, h) = (edges.width() as usize, edges.height() as usize);
     let e = edges.as_raw();
     let mut out = vec![0u8; e.len()];
-    for u in 0..w {
-        let mut v = h;
-        while v > 0 {
-            let row = v - 1;
-            let i = (row * w + u) as usize;
-            if e[i] == 0 {
-                out[i] = 255;
-                v -= 1;
+    let mut state = vec![FILLING; w];
+    for v in (0..h).rev() {
+        let (e_row, out_row) = (&e[v * w..(v + 1) * w], &mut out[v * w..(v + 1) * w]);
+        for (u, ((s, &e), o)) in state.iter_mut().zip(e_row).zip(out_row).enumerate() {
+            if *s == STOPPED {
                 continue;
             }
-            if !edge_is_floor(u, row) {
-                break;
+            if e == 0 {
+                *s = FILLING;
+            } else if *s == FILLING {
+                if !edge_is_floor(u as u32, v as u32) {
+                    *s = STOPPED;
+                    continue;
+                }
+                *s = CROSSING;
             }
-            // A floor marking: fill across its run of edge pixels.
-            while v > 0 && e[((v - 1) * w + u) as usize] != 0 {
-                out[((v - 1) * w + u) as usize] = 255;
-                v -= 1;
-            }
+            *o = 255;
         }
     }
-    GrayImage::from_raw(w, h, out).unwrap_or_default()
+    GrayImage::from_raw(edges.width(), edges.height(), out).unwrap_or_default()
 }
 
 /// Per column, the top row of the free run that starts at the bottom row
@@ -314,22 +393,22 @@ pub fn dilate_h(mask: &GrayImage, width: u32) -> GrayImage {
 }
 
 fn morph_h(mask: &GrayImage, width: u32, erode: bool) -> GrayImage {
-    let (w, h) = (mask.width() as usize, mask.height() as usize);
-    let r = (width / 2) as usize;
-    let m = mask.as_raw();
-    let mut out = vec![0u8; m.len()];
-    for y in 0..h {
-        let row = &m[y * w..(y + 1) * w];
-        // Prefix counts of set pixels make each window O(1).
-        let mut set = vec![0u32; w + 1];
-        for x in 0..w {
-            set[x + 1] = set[x] + u32::from(row[x] != 0);
+    let (w, r) = (mask.width() as usize, (width / 2) as usize);
+    let outside = if erode { 255 } else { 0 };
+    let mut out = vec![0u8; mask.as_raw().len()];
+    if w == 0 {
+        return mask.clone();
+    }
+    let mut padded = vec![outside; w + 2 * r];
+    for (o, row) in out.chunks_exact_mut(w).zip(mask.as_raw().chunks_exact(w)) {
+        for (p, &m) in padded[r..r + w].iter_mut().zip(row) {
+            *p = if m != 0 { 255 } else { 0 };
         }
-        for x in 0..w {
-            let (a, b) = (x.saturating_sub(r), (x + r + 1).min(w));
-            let n = set[b] - set[a];
-            let on = if erode { n as usize == b - a } else { n > 0 };
-            out[y * w + x] = if on { 255 } else { 0 };
+        o.copy_from_slice(&padded[..w]);
+        for k in 1..=2 * r {
+            for (o, &p) in o.iter_mut().zip(&padded[k..k + w]) {
+                *o = if erode { (*o).min(p) } else { (*o).max(p) };
+            }
         }
     }
     GrayImage::from_raw(mask.width(), mask.height(), out).unwrap_or_default()
@@ -340,12 +419,24 @@ pub fn erode(mask: &GrayImage, side: u32) -> GrayImage {
     if side <= 1 {
         return mask.clone();
     }
+    // The square is separable: rows, then columns.
     let rows = erode_h(mask, side);
-    // The square is separable: rows, then columns (on the transpose).
-    let (w, h) = (rows.width(), rows.height());
-    let t = GrayImage::from_fn(h, w, |x, y| *rows.get_pixel(y, x));
-    let te = erode_h(&t, side);
-    GrayImage::from_fn(w, h, |x, y| *te.get_pixel(y, x))
+    let (w, h, r) = (
+        rows.width() as usize,
+        rows.height() as usize,
+        (side / 2) as usize,
+    );
+    let src = rows.as_raw();
+    let mut out = src.clone();
+    for y in 0..h {
+        let o = &mut out[y * w..(y + 1) * w];
+        for n in y.saturating_sub(r)..(y + r + 1).min(h) {
+            for (o, &p) in o.iter_mut().zip(&src[n * w..(n + 1) * w]) {
+                *o = (*o).min(p);
+            }
+        }
+    }
+    GrayImage::from_raw(rows.width(), rows.height(), out).unwrap_or_default()
 }
 
 #[cfg(test)]
