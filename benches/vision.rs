@@ -2,13 +2,18 @@
 //! contours, and both, on the simulator's frame in front of `pump-1` and on
 //! scikit-image's astronaut photograph (512×512, 106 blue regions); then
 //! the whole `mobilenet` detector (stage one, crops, one ONNX Runtime call)
-//! on the textured `pump-1` frame (2 candidates) and on the astronaut.
+//! on the textured `pump-1` frame (2 candidates) and on the astronaut;
+//! and the seed's free-floor pipeline stage by stage (grey, median, Canny,
+//! sidefill + morphology, all) on the simulator's cable-tray frame.
 //! `scripts/bench_vision_opencv.py` times OpenCV on the same images;
 //! `scripts/bench_vision.sh` runs both in one go.
 //!
 //! Run: `cargo bench --bench vision`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use rover::vision::free_floor::{
+    FreeFloorParams, canny, dilate_h, erode, erode_h, free_floor, median_blur, sidefill, to_grey,
+};
 use rover::vision::{blobs, segment};
 use std::hint::black_box;
 
@@ -32,6 +37,39 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new("segment+contours", name), |b| {
             b.iter(|| blobs(&segment(black_box(&img), &range), 30.0))
+        });
+    }
+    {
+        let path = format!(
+            "{}/tests/fixtures/vision/plant-cable-tray.png",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::open(&path).expect("fixture image").to_rgb8();
+        let (w, h) = img.dimensions();
+        let p = FreeFloorParams::default();
+        let grey = to_grey(w, h, img.as_raw());
+        let blurred = median_blur(&grey, p.median_px);
+        let edges = canny(&blurred, p.canny_low, p.canny_high);
+        group.bench_function("free_floor/grey", |b| {
+            b.iter(|| to_grey(w, h, black_box(img.as_raw())))
+        });
+        group.bench_function("free_floor/median", |b| {
+            b.iter(|| median_blur(black_box(&grey), p.median_px))
+        });
+        group.bench_function("free_floor/canny", |b| {
+            b.iter(|| canny(black_box(&blurred), p.canny_low, p.canny_high))
+        });
+        group.bench_function("free_floor/sidefill+morph", |b| {
+            b.iter(|| {
+                let opened = dilate_h(
+                    &erode_h(&sidefill(black_box(&edges)), p.open_width_px),
+                    p.open_width_px,
+                );
+                erode(&opened, p.erode_px)
+            })
+        });
+        group.bench_function("free_floor/all", |b| {
+            b.iter(|| free_floor(w, h, black_box(img.as_raw()), &p, |_, _| false))
         });
     }
     let camera = rover::profile::RobotProfile::default().camera;

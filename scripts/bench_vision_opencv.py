@@ -3,7 +3,10 @@
 thread: cvtColor + inRange (segment), findContours + contourArea filter
 (contours), and both; then the whole two-stage detector as Python would run
 it (OpenCV stage one, a numpy port of rover's crop, onnxruntime on the
-same model, one thread). Median of 200 runs after 20 warm-up runs.
+same model, one thread); and the seed's free-floor pipeline stage by stage
+as scripts/free_floor_reference.py runs it (grey, medianBlur 5, Canny
+50/150, numpy sidefill + erode/dilate 1x7 + erode 3x3, all) on the
+cable-tray frame. Median of 200 runs after 20 warm-up runs.
 
     pip install opencv-python-headless scikit-image onnxruntime==1.31.1
     scripts/bench_vision_opencv.py
@@ -18,6 +21,8 @@ import math
 import cv2
 import numpy as np
 import onnxruntime as ort
+
+import free_floor_reference as ff
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LOW, HIGH = np.array([100, 120, 50]), np.array([130, 255, 255])
@@ -85,6 +90,26 @@ def main():
             ("segment+contours", lambda x: contours(segment(x)), rgb),
         ]:
             print(f"opencv {cv2.__version__} {stage:<17} {name:<13} {median_ms(f, arg):8.3f} ms")
+    rgb = cv2.cvtColor(
+        cv2.imread(str(ROOT / "tests/fixtures/vision/plant-cable-tray.png")), cv2.COLOR_BGR2RGB
+    )
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    blurred = cv2.medianBlur(grey, ff.MEDIAN)
+    edges = cv2.Canny(blurred, ff.LOW, ff.HIGH)
+    h_kernel = np.ones((1, ff.OPEN_WIDTH), np.uint8)
+    square = np.ones((ff.ERODE, ff.ERODE), np.uint8)
+
+    def morph(e):
+        return cv2.erode(cv2.dilate(cv2.erode(ff.sidefill(e), h_kernel), h_kernel), square)
+
+    for stage, f, arg in [
+        ("grey", lambda x: cv2.cvtColor(x, cv2.COLOR_RGB2GRAY), rgb),
+        ("median", lambda x: cv2.medianBlur(x, ff.MEDIAN), grey),
+        ("canny", lambda x: cv2.Canny(x, ff.LOW, ff.HIGH), blurred),
+        ("sidefill+morph", morph, edges),
+        ("all", ff.pipeline, rgb),
+    ]:
+        print(f"opencv {cv2.__version__} free_floor/{stage:<15} plant-cable-tray {median_ms(f, arg):8.3f} ms")
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = opts.inter_op_num_threads = 1
     session = ort.InferenceSession(str(ROOT / "models/sensor-detector.onnx"), opts)
