@@ -143,8 +143,8 @@ pub fn to_grey(width: u32, height: u32, rgb: &[u8]) -> GrayImage {
 }
 
 /// Median over a `side` × `side` window, the border replicated. The 5 × 5
-/// (the seed's) is OpenCV's own method for it: a selection network run on
-/// 16 pixels at a time; other sides are imageproc's (the same medians).
+/// (the seed's) is OpenCV's own method for it: a selection network run
+/// along whole rows; other sides are imageproc's (the same medians).
 pub fn median_blur(grey: &GrayImage, side: u32) -> GrayImage {
     let r = side / 2;
     if r == 0 || grey.width() == 0 || grey.height() == 0 {
@@ -156,56 +156,158 @@ pub fn median_blur(grey: &GrayImage, side: u32) -> GrayImage {
     imageproc::filter::median_filter(grey, r, r)
 }
 
-/// Compare-exchanges, as `(a, b)` pairs, that leave the median of 25
-/// values in position 12 (OpenCV's `medianBlur_SortNet` for 5 × 5; checked
-/// on all 2²⁵ inputs of zeros and ones, which suffices for a comparator
-/// network). A macro, so that each compare-exchange has constant indices
-/// and the 25 rows of lanes stay in vector registers.
-macro_rules! median25 {
-    ($p:ident) => {
-        median25!(@ $p; 1 2, 0 1, 1 2, 4 5, 3 4, 4 5, 0 3, 2 5, 2 3, 1 4, 1 2, 3 4, 7 8, 6 7, 7 8, 10 11, 9 10, 10 11, 6 9, 8 11, 8 9, 7 10, 7 8, 9 10, 0 6, 4 10, 4 6, 2 8, 2 4, 6 8, 1 7, 5 11, 5 7, 3 9, 3 5, 7 9, 1 2, 3 4, 5 6, 7 8, 9 10, 13 14, 12 13, 13 14, 16 17, 15 16, 16 17, 12 15, 14 17, 14 15, 13 16, 13 14, 15 16, 19 20, 18 19, 19 20, 21 22, 23 24, 21 23, 22 24, 22 23, 18 21, 20 23, 20 21, 19 22, 22 24, 19 20, 21 22, 23 24, 12 18, 16 22, 16 18, 14 20, 20 24, 14 16, 18 20, 22 24, 13 19, 17 23, 17 19, 15 21, 15 17, 19 21, 13 14, 15 16, 17 18, 19 20, 21 22, 23 24, 0 12, 8 20, 8 12, 4 16, 16 24, 12 16, 2 14, 10 22, 10 14, 6 18, 6 10, 10 12, 1 13, 9 21, 9 13, 5 17, 13 17, 3 15, 11 23, 11 15, 7 19, 7 11, 11 13, 11 12)
-    };
-    (@ $p:ident; $($a:literal $b:literal),*) => {
-        $({
-            let (lo, hi) = ($p[$a], $p[$b]);
-            for l in 0..lo.len() {
-                $p[$a][l] = lo[l].min(hi[l]);
-                $p[$b][l] = lo[l].max(hi[l]);
-            }
-        })*
-    };
-}
+/// Compare-exchanges `(a, b)`, `a < b`, that leave the median of 25 values
+/// in position 12 (OpenCV's `medianBlur_SortNet` for 5 × 5; checked on all
+/// 2²⁵ inputs of zeros and ones, which suffices for a comparator network).
+const MEDIAN25: [(usize, usize); 113] = [
+    (1, 2),
+    (0, 1),
+    (1, 2),
+    (4, 5),
+    (3, 4),
+    (4, 5),
+    (0, 3),
+    (2, 5),
+    (2, 3),
+    (1, 4),
+    (1, 2),
+    (3, 4),
+    (7, 8),
+    (6, 7),
+    (7, 8),
+    (10, 11),
+    (9, 10),
+    (10, 11),
+    (6, 9),
+    (8, 11),
+    (8, 9),
+    (7, 10),
+    (7, 8),
+    (9, 10),
+    (0, 6),
+    (4, 10),
+    (4, 6),
+    (2, 8),
+    (2, 4),
+    (6, 8),
+    (1, 7),
+    (5, 11),
+    (5, 7),
+    (3, 9),
+    (3, 5),
+    (7, 9),
+    (1, 2),
+    (3, 4),
+    (5, 6),
+    (7, 8),
+    (9, 10),
+    (13, 14),
+    (12, 13),
+    (13, 14),
+    (16, 17),
+    (15, 16),
+    (16, 17),
+    (12, 15),
+    (14, 17),
+    (14, 15),
+    (13, 16),
+    (13, 14),
+    (15, 16),
+    (19, 20),
+    (18, 19),
+    (19, 20),
+    (21, 22),
+    (23, 24),
+    (21, 23),
+    (22, 24),
+    (22, 23),
+    (18, 21),
+    (20, 23),
+    (20, 21),
+    (19, 22),
+    (22, 24),
+    (19, 20),
+    (21, 22),
+    (23, 24),
+    (12, 18),
+    (16, 22),
+    (16, 18),
+    (14, 20),
+    (20, 24),
+    (14, 16),
+    (18, 20),
+    (22, 24),
+    (13, 19),
+    (17, 23),
+    (17, 19),
+    (15, 21),
+    (15, 17),
+    (19, 21),
+    (13, 14),
+    (15, 16),
+    (17, 18),
+    (19, 20),
+    (21, 22),
+    (23, 24),
+    (0, 12),
+    (8, 20),
+    (8, 12),
+    (4, 16),
+    (16, 24),
+    (12, 16),
+    (2, 14),
+    (10, 22),
+    (10, 14),
+    (6, 18),
+    (6, 10),
+    (10, 12),
+    (1, 13),
+    (9, 21),
+    (9, 13),
+    (5, 17),
+    (13, 17),
+    (3, 15),
+    (11, 23),
+    (11, 15),
+    (7, 19),
+    (7, 11),
+    (11, 13),
+    (11, 12),
+];
 
 fn median5(grey: &GrayImage) -> GrayImage {
-    const LANES: usize = 16;
     let (w, h) = (grey.width() as usize, grey.height() as usize);
     let src = grey.as_raw();
-    let chunks = w.div_ceil(LANES);
-    // Two replicated pixels each side, and slack so every chunk is whole.
-    let pw = chunks * LANES + 4;
-    let mut pad = vec![0u8; pw * (h + 4)];
-    for (py, dst) in pad.chunks_exact_mut(pw).enumerate() {
-        let sy = py.saturating_sub(2).min(h - 1);
-        let row = &src[sy * w..(sy + 1) * w];
+    // Each row with two replicated pixels each side.
+    let pw = w + 4;
+    let mut pad = vec![0u8; pw * h];
+    for (dst, row) in pad.chunks_exact_mut(pw).zip(src.chunks_exact(w)) {
         dst[..2].fill(row[0]);
         dst[2..2 + w].copy_from_slice(row);
         dst[2 + w..].fill(row[w - 1]);
     }
     let mut out = vec![0u8; w * h];
-    let mut p = [[0u8; LANES]; 25];
-    for y in 0..h {
-        for c in 0..chunks {
-            let x0 = c * LANES;
-            for dy in 0..5 {
-                let row = &pad[(y + dy) * pw + x0..];
-                for dx in 0..5 {
-                    p[dy * 5 + dx].copy_from_slice(&row[dx..dx + LANES]);
-                }
+    // Row `5 dy + dx` of `p`: the window's pixel (dx, dy) for every pixel of
+    // the output row, so each compare-exchange is one loop along a row,
+    // which the compiler vectorises.
+    let mut p = vec![0u8; 25 * w];
+    for (y, out_row) in out.chunks_exact_mut(w).enumerate() {
+        for dy in 0..5 {
+            let sy = (y + dy).saturating_sub(2).min(h - 1);
+            let row = &pad[sy * pw..(sy + 1) * pw];
+            for dx in 0..5 {
+                p[(5 * dy + dx) * w..][..w].copy_from_slice(&row[dx..dx + w]);
             }
-            median25!(p);
-            let n = LANES.min(w - x0);
-            out[y * w + x0..y * w + x0 + n].copy_from_slice(&p[12][..n]);
         }
+        for &(a, b) in &MEDIAN25 {
+            let (lo, hi) = p.split_at_mut(b * w);
+            for (u, v) in lo[a * w..(a + 1) * w].iter_mut().zip(&mut hi[..w]) {
+                let (x, y) = (*u, *v);
+                *u = x.min(y);
+                *v = x.max(y);
+            }
+        }
+        out_row.copy_from_slice(&p[12 * w..13 * w]);
     }
     GrayImage::from_raw(grey.width(), grey.height(), out).unwrap_or_default()
 }
