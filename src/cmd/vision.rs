@@ -337,7 +337,7 @@ pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
     let tops = view.free.top_rows();
     for c in &view.columns {
         let v = tops[c.u_px as usize].min(height - 1);
-        let colour = if c.obstacle {
+        let colour = if c.obstacle_m.is_some() {
             image::Rgb([230, 0, 0])
         } else {
             image::Rgb([240, 200, 0])
@@ -353,7 +353,7 @@ pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
         return o;
     }
     let free_px = view.free.mask.pixels().filter(|p| p.0[0] != 0).count();
-    let obstacles = view.columns.iter().filter(|c| c.obstacle).count();
+    let obstacles = view.columns.iter().filter(|c| c.obstacle_m.is_some()).count();
     if args.json {
         let columns: Vec<serde_json::Value> = view
             .columns
@@ -363,7 +363,8 @@ pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
                     "u_px": c.u_px,
                     "top_row_px": tops[c.u_px as usize],
                     "free_to_robot": { "forward_m": c.free_to_m.0, "left_m": c.free_to_m.1 },
-                    "obstacle": c.obstacle,
+                    "obstacle": c.obstacle_m.is_some(),
+                    "obstacle_robot": c.obstacle_m.map(|(f, l)| serde_json::json!({ "forward_m": f, "left_m": l })),
                 })
             })
             .collect();
@@ -381,8 +382,8 @@ pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
     let nearest = view
         .columns
         .iter()
-        .filter(|c| c.obstacle)
-        .map(|c| c.free_to_m.0.hypot(c.free_to_m.1))
+        .filter_map(|c| c.obstacle_m)
+        .map(|(f, l)| f.hypot(l))
         .fold(f64::INFINITY, f64::min);
     println!(
         "{}: {:.1} % of the image is free floor; {obstacles} of {} sampled columns end at an obstacle within {} m{}{}; written to {}",

@@ -104,7 +104,7 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
         .map(|col| FloorRay {
             from: to_map(col.nearest_m),
             to: to_map(col.free_to_m),
-            obstacle: col.obstacle,
+            obstacle: col.obstacle_m.map(to_map),
         })
         .collect();
     let nav = &mut ctx.nav;

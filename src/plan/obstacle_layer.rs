@@ -22,8 +22,8 @@ const CAMERA_CLEAR_SHORT_M: f64 = 0.15;
 pub struct FloorRay {
     pub from: (f64, f64),
     pub to: (f64, f64),
-    /// Something stands at `to`.
-    pub obstacle: bool,
+    /// Something stands here, at or just beyond `to`.
+    pub obstacle: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -130,8 +130,8 @@ impl ObstacleLayer {
     }
 
     /// One camera frame's view of the floor, in the map frame: for each
-    /// ray, the floor is free from `from` to `to`, and with `obstacle`
-    /// something stands at `to`. Marks near a mapped obstacle agree with
+    /// ray, the floor is free from `from` to `to`, and something may stand
+    /// at its `obstacle`. Marks near a mapped obstacle agree with
     /// the map and are dropped, as the lidar's. Returns the cells that
     /// became obstacles.
     pub fn add_floor_view(
@@ -142,8 +142,8 @@ impl ObstacleLayer {
         let reach = (self.agree_distance_m / grid.resolution_m).ceil() as isize;
         let mut seen: Vec<usize> = rays
             .iter()
-            .filter(|r| r.obstacle)
-            .filter_map(|r| grid.world_to_cell(r.to.0, r.to.1))
+            .filter_map(|r| r.obstacle)
+            .filter_map(|(x, y)| grid.world_to_cell(x, y))
             .filter(|&(cx, cy)| {
                 !(-reach..=reach).any(|dy| {
                     (-reach..=reach).any(|dx| {
@@ -274,13 +274,13 @@ mod tests {
         let tray = FloorRay {
             from: (0.3, 1.0),
             to: (1.0, 1.0),
-            obstacle: true,
+            obstacle: Some((1.0, 1.0)),
         };
         // The wall base, seen as an obstacle too, agrees with the map.
         let wall = FloorRay {
             from: (0.3, 1.5),
             to: (1.93, 1.5),
-            obstacle: true,
+            obstacle: Some((1.93, 1.5)),
         };
         assert!(layer.add_floor_view(&g, &[tray, wall]).is_empty());
         assert_eq!(layer.add_floor_view(&g, &[tray, wall]).len(), 1);
@@ -291,7 +291,7 @@ mod tests {
         let gone = FloorRay {
             from: (0.3, 1.0),
             to: (1.5, 1.0),
-            obstacle: false,
+            obstacle: None,
         };
         for _ in 0..4 {
             layer.add_floor_view(&g, &[gone]);

@@ -48,8 +48,9 @@ pub struct ColumnView {
     /// The floor is free from the camera's nearest floor up to here.
     pub nearest_m: (f64, f64),
     pub free_to_m: (f64, f64),
-    /// Something stands at `free_to_m`.
-    pub obstacle: bool,
+    /// Something stands where the free floor ends: here (its face's foot
+    /// per the depth; without depth, `free_to_m`).
+    pub obstacle_m: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -58,8 +59,8 @@ pub struct FloorView {
     pub columns: Vec<ColumnView>,
 }
 
-/// Whether something rises above the floor at the edge at (`u`, `v`), per
-/// the depth image: at least [`FACE_MIN_PIXELS`] of the rows [`FACE_ROWS`]
+/// Where something rises above the floor at the edge at (`u`, `v`), per
+/// the depth image (the ground point of its face, robot frame), if it does: at least [`FACE_MIN_PIXELS`] of the rows [`FACE_ROWS`]
 /// above it lie higher than `min_height_m` and stand where the edge meets
 /// the floor (a face rising from it). A face farther back (a wall behind a
 /// shadow's edge) does not count: the edge is a marking on the floor in
@@ -73,15 +74,16 @@ pub fn rises_above_floor(
     u: u32,
     v: u32,
     min_height_m: f64,
-) -> bool {
+) -> Option<(f64, f64)> {
     let uc = f64::from(u) + 0.5;
-    let Some(edge) = geometry.floor_point(uc, f64::from(v) + 0.5) else {
-        return true;
-    };
+    let edge = geometry.floor_point(uc, f64::from(v) + 0.5)?;
     let edge_m = edge.0.hypot(edge.1);
-    // The depth's error (5 % at 2 m for the D435) and a row's own extent.
-    let tolerance_m = 0.1 + 0.05 * edge_m;
+    // The depth's noise (σ 1.25 % at 1 m, 5 % at 2 m in the simulator, as
+    // the D435) and a row's own extent; looser, a shadow's edge 10 cm in
+    // front of a box counted as its foot.
+    let tolerance_m = 0.04 + 0.04 * edge_m;
     let mut rising = 0;
+    let mut at = None;
     for k in FACE_ROWS {
         let Some(row) = v.checked_sub(k) else {
             break;
@@ -89,18 +91,19 @@ pub fn rises_above_floor(
         let z = f64::from(depth_m[(row * width + u) as usize]);
         let face = if z > 0.0 {
             let (f, l, up) = geometry.to_robot(uc, f64::from(row) + 0.5, z);
-            up > min_height_m && (f.hypot(l) - edge_m).abs() <= tolerance_m
+            (up > min_height_m && (f.hypot(l) - edge_m).abs() <= tolerance_m).then_some((f, l))
         } else {
-            true
+            Some(edge)
         };
-        if face {
+        if let Some(p) = face {
+            at.get_or_insert(p);
             rising += 1;
             if rising >= FACE_MIN_PIXELS {
-                return true;
+                return at;
             }
         }
     }
-    false
+    None
 }
 
 /// Where the free-floor fill runs onto something standing, per the depth
@@ -159,7 +162,9 @@ pub fn floor_view(
 ) -> FloorView {
     let depth = depth_m.filter(|d| d.len() == width as usize * height as usize);
     let floor_marking = |u: u32, v: u32| {
-        depth.is_some_and(|d| !rises_above_floor(geometry, width, d, u, v, settings.min_height_m))
+        depth.is_some_and(|d| {
+            rises_above_floor(geometry, width, d, u, v, settings.min_height_m).is_none()
+        })
     };
     let mut free = free_floor(width, height, rgb, &settings.params, floor_marking);
     let faces = match depth {
@@ -188,7 +193,7 @@ pub fn floor_view(
                     u_px: u,
                     nearest_m: start,
                     free_to_m: (at.0 * k, at.1 * k),
-                    obstacle: near,
+                    obstacle_m: near.then_some(at),
                 });
             }
             continue;
@@ -208,28 +213,21 @@ pub fn floor_view(
         let (free_to, obstacle) = match end {
             Some(p) if !far(p) => {
                 let standing = match depth {
-                    Some(d) => {
-                        top > 0
-                            && rises_above_floor(
-                                geometry,
-                                width,
-                                d,
-                                u,
-                                top - 1,
-                                settings.min_height_m,
-                            )
+                    Some(d) if top > 0 => {
+                        rises_above_floor(geometry, width, d, u, top - 1, settings.min_height_m)
                     }
-                    None => true,
+                    Some(_) => None,
+                    None => Some(p),
                 };
                 (p, standing)
             }
             // Free beyond the range: free up to it, along this column's ray.
-            Some(p) => (clip(p), false),
+            Some(p) => (clip(p), None),
             None => {
                 let dir = geometry
                     .floor_point(uc, horizon.floor() + 1.5)
                     .unwrap_or(nearest);
-                (clip(dir), false)
+                (clip(dir), None)
             }
         };
         if far(nearest) {
@@ -239,7 +237,7 @@ pub fn floor_view(
             u_px: u,
             nearest_m: nearest,
             free_to_m: free_to,
-            obstacle,
+            obstacle_m: obstacle,
         });
     }
     FloorView { free, columns }
@@ -304,13 +302,13 @@ mod tests {
         // The box's base, row 60, is 0.15 · 64 / 12.5 ≈ 0.77 m ahead of the
         // camera; the painted line nearer is floor.
         for c in &view.columns[1..view.columns.len() - 1] {
-            assert!(c.obstacle, "{c:?}");
+            assert!(c.obstacle_m.is_some(), "{c:?}");
             assert!((c.free_to_m.0 - 0.1 - 0.768).abs() < 0.08, "{c:?}");
         }
         // Without depth the painted line stops the fill, as in the seed.
         let blind = floor_view(&g, 128, 96, &rgb, None, &settings);
         let c = blind.columns[2];
-        assert!(c.obstacle && c.free_to_m.0 < 0.1 + 0.26, "{c:?}");
+        assert!(c.obstacle_m.is_some() && c.free_to_m.0 < 0.1 + 0.26, "{c:?}");
     }
 
     #[test]
@@ -328,11 +326,11 @@ mod tests {
             column_step_px: 16,
         };
         let blind = floor_view(&g, w, h, &rgb, None, &settings);
-        assert!(blind.columns.iter().all(|c| !c.obstacle));
+        assert!(blind.columns.iter().all(|c| c.obstacle_m.is_none()));
         let view = floor_view(&g, w, h, &rgb, Some(&depth), &settings);
         assert_eq!(view.columns.len(), 8);
         for c in &view.columns {
-            assert!(c.obstacle && (c.free_to_m.0 - 0.6).abs() < 1e-9, "{c:?}");
+            assert!(c.obstacle_m.is_some() && (c.free_to_m.0 - 0.6).abs() < 1e-9, "{c:?}");
         }
     }
 
@@ -350,7 +348,7 @@ mod tests {
         let view = floor_view(&g, 128, 96, &rgb, Some(&depth), &settings);
         assert_eq!(view.columns.len(), 8);
         for c in &view.columns {
-            assert!(!c.obstacle, "{c:?}");
+            assert!(c.obstacle_m.is_none(), "{c:?}");
             assert!(
                 (c.free_to_m.0.hypot(c.free_to_m.1) - 1.0).abs() < 1e-6,
                 "{c:?}"
