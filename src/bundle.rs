@@ -127,17 +127,25 @@ impl Bundle {
         blocked: &dyn Fn(usize, usize) -> bool,
     ) -> Option<(f64, f64)> {
         let g = &self.map.grid;
-        let roomy_cells =
-            ((self.footprint_radius_m + CLEARANCE_MARGIN_M) / g.resolution_m).ceil() as isize;
+        // The map's cells free within the footprint and margin, and (as
+        // `blocked` is already widened by the footprint) what was seen free
+        // within the margin.
+        let cells = |m: f64| (m / g.resolution_m).ceil() as isize;
+        let (roomy_cells, margin_cells) = (
+            cells(self.footprint_radius_m + CLEARANCE_MARGIN_M),
+            cells(CLEARANCE_MARGIN_M),
+        );
         let roomy = |cx: isize, cy: isize| {
             (-roomy_cells..=roomy_cells).all(|dy| {
                 (-roomy_cells..=roomy_cells).all(|dx| {
                     let (x, y) = (cx + dx, cy + dy);
-                    dx * dx + dy * dy > roomy_cells * roomy_cells
+                    let d2 = dx * dx + dy * dy;
+                    d2 > roomy_cells * roomy_cells
                         || (x >= 0
                             && y >= 0
                             && g.is_free(x as usize, y as usize)
-                            && !blocked(x as usize, y as usize))
+                            && (d2 > margin_cells * margin_cells
+                                || !blocked(x as usize, y as usize)))
                 })
             })
         };

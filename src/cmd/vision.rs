@@ -353,7 +353,11 @@ pub fn free_space_cmd(args: &FreeSpaceArgs) -> Outcome {
         return o;
     }
     let free_px = view.free.mask.pixels().filter(|p| p.0[0] != 0).count();
-    let obstacles = view.columns.iter().filter(|c| c.obstacle_m.is_some()).count();
+    let obstacles = view
+        .columns
+        .iter()
+        .filter(|c| c.obstacle_m.is_some())
+        .count();
     if args.json {
         let columns: Vec<serde_json::Value> = view
             .columns

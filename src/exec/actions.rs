@@ -116,6 +116,10 @@ impl Goto {
         };
         let remaining = path_length(&path);
         let now = ctx.now_s();
+        let points: Vec<[f64; 2]> = path.iter().step_by(5).map(|&(x, y)| [x, y]).collect();
+        ctx.record.run.trace(&serde_json::json!({
+            "t": now, "event": "route", "to": self.label, "points_m": points,
+        }));
         let follower = match ctx.follower(path) {
             Ok(f) => f,
             Err(e) => {

@@ -127,3 +127,25 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
         }));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_come_while_driving_at_the_rate_and_not_on_the_spot() {
+        let mut cam = FloorCamera::new(&crate::profile::RobotProfile::default());
+        // Turning on the spot, or standing: none.
+        assert!(!cam.frame_due(0.0, 0.0, 0.8, false));
+        assert!(!cam.frame_due(0.0, 0.0, 0.0, false));
+        // Driving, even round a curve: one, then none until 0.5 s later (2 Hz).
+        assert!(cam.frame_due(0.0, 0.5, 0.6, false));
+        assert!(!cam.frame_due(0.3, 0.5, 0.0, false));
+        // A looking step's frame 0.2 s early is used.
+        assert!(cam.frame_due(0.3, 0.5, 0.0, true));
+        assert!(!cam.frame_due(0.6, 0.5, 0.0, false));
+        assert!(cam.frame_due(0.8, -0.3, 0.0, false));
+        // A fast turn while driving: none.
+        assert!(!cam.frame_due(2.0, 0.3, 1.5, false));
+    }
+}

@@ -30,6 +30,12 @@ const SIGHTING_SIGMA_PER_M2: f64 = 0.01;
 /// machine) was placed from a wrong pose, and is dropped. Rover's choice:
 /// 4 map cells.
 const ON_A_SURFACE_M: f64 = 0.2;
+/// A track counts as in view this far inside the image's edges only: a
+/// sensor cut by the edge is seldom found. Rover's choice.
+const VIEW_MARGIN_PX: f64 = 24.0;
+/// A track's pixel whose depth is nearer than the track by more than this
+/// is hidden behind something. Rover's choice: twice the sightings' σ at 4 m.
+const UNHIDDEN_M: f64 = 0.2;
 /// Detections nearer than this are not placed: the D435's depth starts at
 /// 0.2 m (DESIGN.md §2). The far limit is the profile's `detection_range_m`.
 const MIN_RANGE_M: f64 = 0.2;
@@ -117,6 +123,25 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
     let detections = ctx.nav.modules.detector.detect(frame);
     let book = &mut ctx.nav.sensors;
     book.frames += 1;
+    // Which tracks this frame shows, well inside the image, in range and
+    // not hidden behind something nearer (per the depth).
+    let (geometry, range_m) = (book.geometry, book.detection_range_m);
+    let (w, h) = (frame.width as f64, frame.height as f64);
+    let depth = &frame.depth_m;
+    book.fusion.looked(|x, y, z| {
+        let Some((u, v, zc)) = geometry.to_pixel(pose, x, y, z) else {
+            return false;
+        };
+        let inside = (VIEW_MARGIN_PX..w - VIEW_MARGIN_PX).contains(&u)
+            && (VIEW_MARGIN_PX..h - VIEW_MARGIN_PX).contains(&v);
+        if !inside || !(MIN_RANGE_M..=range_m).contains(&zc) {
+            return false;
+        }
+        let i = v as usize * frame.width + u as usize;
+        depth
+            .get(i)
+            .is_some_and(|&d| d > 0.0 && f64::from(d) >= zc - UNHIDDEN_M)
+    });
     let mut placed = Vec::new();
     for d in &detections {
         let Some(z) = d
@@ -153,6 +178,28 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
     let bundle = std::rc::Rc::clone(&ctx.nav.bundle);
     let t = ctx.link.robot.now_s();
     let tracks = ctx.nav.sensors.fusion.sensors();
+    // Every track, for whoever tunes the fusion: sightings against looks.
+    let all: Vec<serde_json::Value> = ctx
+        .nav
+        .sensors
+        .fusion
+        .tracks()
+        .iter()
+        .filter(|tr| tr.sightings >= 2)
+        .map(|tr| {
+            serde_json::json!([
+                tr.x_m,
+                tr.y_m,
+                tr.z_m,
+                tr.sightings,
+                tr.looks,
+                tr.mean_score
+            ])
+        })
+        .collect();
+    ctx.record.run.trace(&serde_json::json!({
+        "t": t, "event": "tracks", "step": step, "xyz_sightings_looks_score": all,
+    }));
     let mut new_ids = Vec::new();
     let mut known_ids = Vec::new();
     let mut dropped = 0;

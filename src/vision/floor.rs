@@ -308,7 +308,10 @@ mod tests {
         // Without depth the painted line stops the fill, as in the seed.
         let blind = floor_view(&g, 128, 96, &rgb, None, &settings);
         let c = blind.columns[2];
-        assert!(c.obstacle_m.is_some() && c.free_to_m.0 < 0.1 + 0.26, "{c:?}");
+        assert!(
+            c.obstacle_m.is_some() && c.free_to_m.0 < 0.1 + 0.26,
+            "{c:?}"
+        );
     }
 
     #[test]
@@ -330,7 +333,10 @@ mod tests {
         let view = floor_view(&g, w, h, &rgb, Some(&depth), &settings);
         assert_eq!(view.columns.len(), 8);
         for c in &view.columns {
-            assert!(c.obstacle_m.is_some() && (c.free_to_m.0 - 0.6).abs() < 1e-9, "{c:?}");
+            assert!(
+                c.obstacle_m.is_some() && (c.free_to_m.0 - 0.6).abs() < 1e-9,
+                "{c:?}"
+            );
         }
     }
 

@@ -3,7 +3,11 @@
 //! deviation; a sighting within the gate of a track joins it (the nearest
 //! one), else it starts a track. A track is a sensor once it has been seen
 //! `min_sightings` times with a mean score of at least `min_mean_score`,
-//! so a single false blob never becomes a sensor.
+//! so a single false blob never becomes a sensor; and in at least
+//! `min_seen_fraction` of the frames that had it in view, when the caller
+//! counts those ([`SightingFusion::looked`]): a sensor is found in most
+//! frames that show it, a blue patch that fools the classifier from one
+//! angle only in a few.
 
 /// Rover's choices, none from the seed (it never placed detections on a map).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -15,6 +19,10 @@ pub struct FusionParams {
     /// Tracks whose estimates end up this close are one sensor (two real
     /// sensors closer than this are reported as one).
     pub merge_m: f64,
+    /// Of the frames that had a track in view, the share it must have
+    /// been seen in. Rover's choice: the plant's sensors are found in
+    /// 0.6–0.9 of them, the blue paint that fooled the classifier in 0.05.
+    pub min_seen_fraction: f64,
 }
 
 impl Default for FusionParams {
@@ -25,6 +33,7 @@ impl Default for FusionParams {
             min_sightings: 3,
             min_mean_score: 0.5,
             merge_m: 0.4,
+            min_seen_fraction: 0.25,
         }
     }
 }
@@ -48,6 +57,8 @@ pub struct Track {
     /// Standard deviation of the position estimate.
     pub sigma_m: f64,
     pub sightings: u32,
+    /// Frames that had it in view (at least its sightings).
+    pub looks: u32,
     pub mean_score: f32,
     #[serde(skip)]
     weight: f64,
@@ -66,6 +77,7 @@ impl Track {
             z_m: s.z_m,
             sigma_m: s.sigma_m,
             sightings: 1,
+            looks: 1,
             mean_score: s.score,
             weight: 1.0 / (s.sigma_m * s.sigma_m),
             spread: 0.0,
@@ -88,6 +100,7 @@ impl Track {
         self.spread += spread + self.weight * w / total * (dx * dx + dy * dy);
         self.weight = total;
         self.sightings += n;
+        self.looks = self.looks.max(self.sightings);
         self.score_sum += score;
         self.mean_score = self.score_sum / self.sightings as f32;
         // The weights' figure, or the scatter actually seen if larger
@@ -111,6 +124,8 @@ impl SightingFusion {
         }
     }
 
+    /// Add one sighting. After [`SightingFusion::looked`] for its frame,
+    /// the sighting's own look was counted there; a new track counts it.
     pub fn add(&mut self, s: Sighting) {
         if !(s.x_m.is_finite() && s.y_m.is_finite() && s.sigma_m > 0.0) {
             return;
@@ -125,9 +140,24 @@ impl SightingFusion {
         match nearest {
             Some((_, t)) => {
                 let w = 1.0 / (s.sigma_m * s.sigma_m);
+                let looks = t.looks;
                 t.absorb(w, (s.x_m, s.y_m, s.z_m), 0.0, s.score, 1);
+                // The frame's look was counted in `looked` (or, for a caller
+                // that counts none, by the sighting itself).
+                t.looks = looks.max(t.sightings);
             }
             None => self.tracks.push(Track::new(&s)),
+        }
+    }
+
+    /// A frame was taken: each track `in_view(x, y, z)` says the camera
+    /// saw (in range, unoccluded) counts a look, before the frame's
+    /// sightings are added.
+    pub fn looked(&mut self, in_view: impl Fn(f64, f64, f64) -> bool) {
+        for t in &mut self.tracks {
+            if in_view(t.x_m, t.y_m, t.z_m) {
+                t.looks += 1;
+            }
         }
     }
 
@@ -144,6 +174,7 @@ impl SightingFusion {
             .filter(|t| {
                 t.sightings >= self.params.min_sightings
                     && t.mean_score >= self.params.min_mean_score
+                    && f64::from(t.sightings) >= self.params.min_seen_fraction * f64::from(t.looks)
             })
             .cloned()
             .collect()
@@ -159,6 +190,7 @@ impl SightingFusion {
             match close {
                 Some(j) => {
                     let other = self.tracks.swap_remove(j);
+                    let looks = self.tracks[i].looks.max(other.looks);
                     self.tracks[i].absorb(
                         other.weight,
                         (other.x_m, other.y_m, other.z_m),
@@ -166,6 +198,8 @@ impl SightingFusion {
                         other.score_sum,
                         other.sightings,
                     );
+                    // Both were in view in the same frames, mostly.
+                    self.tracks[i].looks = looks.max(self.tracks[i].sightings);
                 }
                 None => i += 1,
             }
@@ -221,6 +255,29 @@ mod tests {
         }
         assert!(f.sensors().is_empty());
         assert_eq!(f.tracks().len(), 2);
+    }
+
+    #[test]
+    fn a_track_seen_in_few_of_the_frames_that_show_it_is_not_a_sensor() {
+        let mut f = SightingFusion::default();
+        // Seen in 4 of 40 frames: a blue patch the classifier takes from one angle.
+        for i in 0..40 {
+            f.looked(|x, _, _| x < 2.0);
+            if i % 10 == 0 {
+                f.add(sighting(1.0, 1.0, 0.9));
+            }
+        }
+        assert!(f.sensors().is_empty());
+        assert_eq!((f.tracks()[0].sightings, f.tracks()[0].looks), (4, 40));
+        // Seen in 30 of 40: a sensor.
+        let mut f = SightingFusion::default();
+        for i in 0..40 {
+            f.looked(|_, _, _| true);
+            if i % 4 != 0 {
+                f.add(sighting(1.0, 1.0, 0.9));
+            }
+        }
+        assert_eq!(f.sensors().len(), 1);
     }
 
     #[test]

@@ -52,6 +52,28 @@ impl CameraGeometry {
         (self.forward_m + z_m * f, z_m * l, self.height_m + z_m * up)
     }
 
+    /// Where a map point (`x`, `y`, height `z`) seen from `pose` shows in
+    /// the image: pixel (`u`, `v`) and its Z-depth; `None` behind the camera.
+    pub fn to_pixel(&self, pose: Pose2, x_m: f64, y_m: f64, z_m: f64) -> Option<(f64, f64, f64)> {
+        let (s, c) = pose.theta_rad.sin_cos();
+        let (dx, dy) = (x_m - pose.x_m, y_m - pose.y_m);
+        let (f, l, up) = (
+            c * dx + s * dy - self.forward_m,
+            -s * dx + c * dy,
+            z_m - self.height_m,
+        );
+        let (sp, cp) = self.pitch_rad.sin_cos();
+        let zc = f * cp - up * sp;
+        let yc = -(f * sp + up * cp);
+        (zc > 1e-9).then(|| {
+            (
+                self.cx_px - self.fx_px * l / zc,
+                self.cy_px + self.fy_px * yc / zc,
+                zc,
+            )
+        })
+    }
+
     /// The homography from pixels to the floor plane, in the robot frame:
     /// `H · (u, v, 1)ᵀ = w · (forward, left, 1)ᵀ`. Only pixels below the
     /// horizon (w > 0) see the floor.
@@ -166,6 +188,17 @@ mod tests {
                     "pitch {pitch}"
                 );
             }
+            // Any point through to_map and back.
+            let pose = Pose2 {
+                x_m: 1.0,
+                y_m: -2.0,
+                theta_rad: 0.7,
+            };
+            let (x, y, z) = g.to_map(pose, 100.0, 300.0, 1.7);
+            let (u, v, zc) = g.to_pixel(pose, x, y, z).expect("ahead");
+            assert!(
+                (u - 100.0).abs() < 1e-6 && (v - 300.0).abs() < 1e-6 && (zc - 1.7).abs() < 1e-9
+            );
             let horizon = g.horizon_row();
             assert!(g.floor_point(320.0, horizon - 1.0).is_none());
             assert!(g.floor_point(320.0, horizon + 1.0).is_some());
