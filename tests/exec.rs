@@ -108,6 +108,8 @@ fn sensors_read(rep: &serde_json::Value) -> Vec<String> {
 fn known_sensors_are_all_read() {
     let (r, rep, _) = exec("missions/known-sensors.mis", "known");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    // The camera sees the cable tray the lidar passes over.
+    assert_eq!(rep["collisions"], 0, "{rep}");
     let read = sensors_read(&rep);
     assert_eq!(
         read,
@@ -144,6 +146,7 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
     let (r, rep, dir) = exec("missions/plant.mis", "plant");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     assert_eq!(rep["outcome"], "succeeded");
+    assert_eq!(rep["collisions"], 0, "{rep}");
     let read = sensors_read(&rep);
     // pump-2 is only in the inventory: the camera placed it, BLE named it.
     assert_eq!(
@@ -189,6 +192,8 @@ fn plant_round_finds_pump_2_with_the_camera_and_reads_every_sensor() {
 fn plant_b_finds_its_three_unsurveyed_sensors_and_no_distractor() {
     let (r, rep, _) = exec("missions/plant-b.mis", "plant-b");
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    // Its cable tray lies along a sweep lane, and the camera sees it.
+    assert_eq!(rep["collisions"], 0, "{rep}");
     let read = sensors_read(&rep);
     assert_eq!(
         read,
