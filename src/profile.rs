@@ -351,25 +351,19 @@ impl RobotProfile {
                 "`camera.min_blob_area_px` must be a number of at least 0",
             ));
         }
-        let rate = self.camera.detect_rate_hz;
-        if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
-            return Err(Diagnostic::file_error(
-                path,
-                format!(
-                    "`camera.detect_rate_hz` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
-                    self.camera.frame_rate_hz
-                ),
-            ));
-        }
-        let rate = self.camera.obstacle_rate_hz;
-        if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
-            return Err(Diagnostic::file_error(
-                path,
-                format!(
-                    "`camera.obstacle_rate_hz` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
-                    self.camera.frame_rate_hz
-                ),
-            ));
+        for (name, rate) in [
+            ("detect_rate_hz", self.camera.detect_rate_hz),
+            ("obstacle_rate_hz", self.camera.obstacle_rate_hz),
+        ] {
+            if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
+                return Err(Diagnostic::file_error(
+                    path,
+                    format!(
+                        "`camera.{name}` must be above 0 and at most `camera.frame_rate_hz` ({} Hz), not {rate}",
+                        self.camera.frame_rate_hz
+                    ),
+                ));
+            }
         }
         let c = &self.camera;
         if !(c.pitch_deg.is_finite() && c.pitch_deg.abs() < 60.0) {

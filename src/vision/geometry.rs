@@ -138,15 +138,7 @@ mod tests {
 
     #[test]
     fn the_image_centre_lies_on_the_axis_at_the_camera_height() {
-        let g = CameraGeometry {
-            fx_px: 320.0,
-            fy_px: 320.0,
-            cx_px: 320.0,
-            cy_px: 240.0,
-            height_m: 0.15,
-            forward_m: 0.1,
-            pitch_rad: 0.0,
-        };
+        let g = pitched(0.0);
         let pose = Pose2 {
             x_m: 1.0,
             y_m: 2.0,
