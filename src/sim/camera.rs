@@ -130,7 +130,7 @@ impl CameraModel {
 /// (each column reads a window of `height` entries at a random offset).
 const NOISE_MIN_LEN: usize = 1 << 14;
 /// Columns painted column-major before they are copied out row-major.
-const STRIP: usize = 16;
+const STRIP: usize = 8;
 /// Table entries are N(0, 1) × this, as i8.
 const NOISE_SCALE: f32 = 32.0;
 
@@ -1305,7 +1305,8 @@ fn copy_ids(strip: &[u16], h: usize, w: usize, cols: std::ops::Range<usize>, ids
 }
 
 /// Copy the strip of columns `cols` (column-major, `h` rows each) into the
-/// row-major frame `w` pixels wide.
+/// row-major frame `w` pixels wide: each row's pixels gathered into a small
+/// buffer on the stack, then written to the frame in one copy.
 fn copy_out(
     strip_rgb: &[u32],
     strip_depth: &[f32],
@@ -1315,27 +1316,36 @@ fn copy_out(
     rgb: &mut [u8],
     depth: &mut [f32],
 ) {
+    let n = cols.len().min(STRIP);
+    let (Some(cs), Some(zs)) = (strip_rgb.get(..n * h), strip_depth.get(..n * h)) else {
+        return;
+    };
+    // One byte spare: each pixel writes four, the fourth overwritten by
+    // the next pixel.
+    let mut bytes = [0u8; 3 * STRIP + 1];
+    let mut zrow = [0f32; STRIP];
     for i in 0..h {
-        let (start, end) = (i * w + cols.start, i * w + cols.end);
+        let (start, end) = (i * w + cols.start, i * w + cols.start + n);
         let (Some(row_rgb), Some(row_depth)) =
             (rgb.get_mut(3 * start..3 * end), depth.get_mut(start..end))
         else {
             return;
         };
-        let columns = strip_rgb.chunks_exact(h).zip(strip_depth.chunks_exact(h));
-        for (j, (c, z)) in columns.take(cols.len()).enumerate() {
-            // Four bytes written, the fourth overwritten by the next pixel.
-            let bytes = c[i].to_le_bytes();
-            let four = row_rgb.get_mut(3 * j..3 * j + 4);
-            match four.and_then(|px| <&mut [u8; 4]>::try_from(px).ok()) {
-                Some(px) => *px = bytes,
-                None => {
-                    for (dst, &src) in row_rgb[3 * j..].iter_mut().zip(&bytes) {
-                        *dst = src;
-                    }
-                }
-            }
-            row_depth[j] = z[i];
+        for j in 0..n {
+            let k = j * h + i;
+            bytes[3 * j..3 * j + 4].copy_from_slice(&cs[k].to_le_bytes());
+            zrow[j] = zs[k];
+        }
+        // (A full strip's lengths are constants: copies inlined.)
+        if let (Ok(dst_rgb), Ok(dst_depth)) = (
+            <&mut [u8; 3 * STRIP]>::try_from(&mut *row_rgb),
+            <&mut [f32; STRIP]>::try_from(&mut *row_depth),
+        ) {
+            dst_rgb.copy_from_slice(&bytes[..3 * STRIP]);
+            *dst_depth = zrow;
+        } else {
+            row_rgb.copy_from_slice(&bytes[..3 * n]);
+            row_depth.copy_from_slice(&zrow[..n]);
         }
     }
 }
