@@ -1320,10 +1320,6 @@ fn copy_out(
     let (Some(cs), Some(zs)) = (strip_rgb.get(..n * h), strip_depth.get(..n * h)) else {
         return;
     };
-    // One byte spare: each pixel writes four, the fourth overwritten by
-    // the next pixel.
-    let mut bytes = [0u8; 3 * STRIP + 1];
-    let mut zrow = [0f32; STRIP];
     for i in 0..h {
         let (start, end) = (i * w + cols.start, i * w + cols.start + n);
         let (Some(row_rgb), Some(row_depth)) =
@@ -1331,21 +1327,30 @@ fn copy_out(
         else {
             return;
         };
-        for j in 0..n {
-            let k = j * h + i;
-            bytes[3 * j..3 * j + 4].copy_from_slice(&cs[k].to_le_bytes());
-            zrow[j] = zs[k];
-        }
-        // (A full strip's lengths are constants: copies inlined.)
         if let (Ok(dst_rgb), Ok(dst_depth)) = (
             <&mut [u8; 3 * STRIP]>::try_from(&mut *row_rgb),
             <&mut [f32; STRIP]>::try_from(&mut *row_depth),
         ) {
-            dst_rgb.copy_from_slice(&bytes[..3 * STRIP]);
-            *dst_depth = zrow;
+            // A full strip: the eight pixels' 24 bytes packed in registers
+            // (colours are 0x00BBGGRR), not through a buffer in memory.
+            let p: [u64; STRIP] = std::array::from_fn(|j| u64::from(cs[j * h + i] & 0xFF_FFFF));
+            let words = [
+                p[0] | p[1] << 24 | p[2] << 48,
+                p[2] >> 16 | p[3] << 8 | p[4] << 32 | p[5] << 56,
+                p[5] >> 8 | p[6] << 16 | p[7] << 40,
+            ];
+            for (dst, word) in dst_rgb.chunks_exact_mut(8).zip(words) {
+                dst.copy_from_slice(&word.to_le_bytes());
+            }
+            for (j, d) in dst_depth.iter_mut().enumerate() {
+                *d = zs[j * h + i];
+            }
         } else {
-            row_rgb.copy_from_slice(&bytes[..3 * n]);
-            row_depth.copy_from_slice(&zrow[..n]);
+            for (j, (px, d)) in row_rgb.chunks_exact_mut(3).zip(row_depth).enumerate() {
+                let k = j * h + i;
+                px.copy_from_slice(&cs[k].to_le_bytes()[..3]);
+                *d = zs[k];
+            }
         }
     }
 }
