@@ -70,21 +70,22 @@ fn smooth(t: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// The noise of a lattice cell's four corners: (ix, iy), (ix + 1, iy),
+/// (ix, iy + 1), (ix + 1, iy + 1).
+#[inline]
+fn corners(ix: i32, iy: i32, salt: u32) -> [f32; 4] {
+    [
+        cell_random(ix, iy, salt),
+        cell_random(ix + 1, iy, salt),
+        cell_random(ix, iy + 1, salt),
+        cell_random(ix + 1, iy + 1, salt),
+    ]
+}
+
 /// Smooth value noise in 0..1 at (x, y) lattice units.
 #[inline]
 pub fn value_noise(x: f64, y: f64, salt: u32) -> f32 {
-    let (ix, iy) = (floor_i32(x), floor_i32(y));
-    let (sx, sy) = (
-        smooth((x - f64::from(ix)) as f32),
-        smooth((y - f64::from(iy)) as f32),
-    );
-    let a = cell_random(ix, iy, salt);
-    let b = cell_random(ix + 1, iy, salt);
-    let c = cell_random(ix, iy + 1, salt);
-    let d = cell_random(ix + 1, iy + 1, salt);
-    let top = a + (b - a) * sx;
-    let bottom = c + (d - c) * sx;
-    top + (bottom - top) * sy
+    Noise::new(salt).at(x, y)
 }
 
 /// [`value_noise`] for many nearby points in turn (the pixels of a
@@ -112,12 +113,7 @@ impl Noise {
         let (ix, iy) = (floor_i32(x), floor_i32(y));
         if (ix, iy) != self.cell {
             self.cell = (ix, iy);
-            self.corners = [
-                cell_random(ix, iy, self.salt),
-                cell_random(ix + 1, iy, self.salt),
-                cell_random(ix, iy + 1, self.salt),
-                cell_random(ix + 1, iy + 1, self.salt),
-            ];
+            self.corners = corners(ix, iy, self.salt);
         }
         let (sx, sy) = (
             smooth((x - f64::from(ix)) as f32),
@@ -160,10 +156,7 @@ impl NoiseLine {
         if iy != self.iy {
             self.iy = iy;
             let (ix, sx, salt) = (self.ix, self.sx, self.salt);
-            let a = cell_random(ix, iy, salt);
-            let b = cell_random(ix + 1, iy, salt);
-            let c = cell_random(ix, iy + 1, salt);
-            let d = cell_random(ix + 1, iy + 1, salt);
+            let [a, b, c, d] = corners(ix, iy, salt);
             self.edges = (a + (b - a) * sx, c + (d - c) * sx);
         }
         let sy = smooth((y - f64::from(iy)) as f32);

@@ -259,6 +259,16 @@ mod tests {
         }
     }
 
+    /// The profile's pipeline and face height, every 16th column, obstacles within `range_m`.
+    fn settings(range_m: f64) -> FloorSettings {
+        FloorSettings {
+            params: FreeFloorParams::default(),
+            range_m,
+            min_height_m: 0.025,
+            column_step_px: 16,
+        }
+    }
+
     /// A 128 × 96 frame of grey floor, a 3-row painted line at `marking_row`,
     /// and a dark box standing from `base_row` up; the depth of a floor pixel is where its ray meets the floor, of
     /// the box's face the floor depth at its base.
@@ -290,12 +300,7 @@ mod tests {
     #[test]
     fn a_box_is_an_obstacle_where_it_meets_the_floor() {
         let g = level();
-        let settings = FloorSettings {
-            params: FreeFloorParams::default(),
-            range_m: 2.0,
-            min_height_m: 0.025,
-            column_step_px: 16,
-        };
+        let settings = settings(2.0);
         let (rgb, depth) = scene(60, Some(88));
         let view = floor_view(&g, 128, 96, &rgb, Some(&depth), &settings);
         assert_eq!(view.columns.len(), 8);
@@ -322,12 +327,7 @@ mod tests {
         let (w, h) = (128u32, 96u32);
         let rgb = vec![120u8; (w * h * 3) as usize];
         let depth = vec![0.5f32; (w * h) as usize];
-        let settings = FloorSettings {
-            params: FreeFloorParams::default(),
-            range_m: 2.0,
-            min_height_m: 0.025,
-            column_step_px: 16,
-        };
+        let settings = settings(2.0);
         let blind = floor_view(&g, w, h, &rgb, None, &settings);
         assert!(blind.columns.iter().all(|c| c.obstacle_m.is_none()));
         let view = floor_view(&g, w, h, &rgb, Some(&depth), &settings);
@@ -343,12 +343,7 @@ mod tests {
     #[test]
     fn open_floor_is_free_up_to_the_range() {
         let g = level();
-        let settings = FloorSettings {
-            params: FreeFloorParams::default(),
-            range_m: 1.0,
-            min_height_m: 0.025,
-            column_step_px: 16,
-        };
+        let settings = settings(1.0);
         // The box's base just below the horizon: nothing nearer than 1 m.
         let (rgb, depth) = scene(49, None);
         let view = floor_view(&g, 128, 96, &rgb, Some(&depth), &settings);
