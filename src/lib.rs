@@ -14,6 +14,7 @@ pub mod diagnostic;
 pub mod exec;
 pub mod exit;
 pub mod files;
+pub mod hw;
 pub mod localize;
 pub mod map;
 pub mod mission;

@@ -1,0 +1,11 @@
+//! The real robot's devices, and emulators of them for hardware in the loop.
+//!
+//! - `scip`: the Hokuyo URG-04LX's SCIP 2.0 protocol: codec, host driver,
+//!   and a device emulator the simulator feeds.
+//! - `board`: rover's motor-board protocol (`docs/board-protocol.md`):
+//!   codec, host driver, and a device emulator.
+//!
+//! Protocol code is bytes in, bytes out: no I/O. The drivers reach their
+//! devices through `std::io::Read + Write` transports with timeouts.
+
+pub mod scip;

@@ -1,0 +1,1 @@
+//! SCIP 2.0 (Hokuyo URG-04LX). Not built yet.
