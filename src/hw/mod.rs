@@ -8,4 +8,5 @@
 //! Protocol code is bytes in, bytes out: no I/O. The drivers reach their
 //! devices through `std::io::Read + Write` transports with timeouts.
 
+pub mod board;
 pub mod scip;

@@ -1,0 +1,4 @@
+//! rover's motor board (`docs/board-protocol.md`): the protocol's bytes,
+//! the host's driver, and an emulator of the board for `rover sim-device`.
+
+pub mod protocol;
