@@ -72,6 +72,19 @@ pub enum BlePoll {
     Failed(String),
 }
 
+/// Whether the robot's devices can carry on (hardware links; the
+/// simulator is always `Ok`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Health {
+    Ok,
+    /// A device is gone for now and may come back (a lidar reconnecting):
+    /// the executor holds the robot still and waits.
+    Holding(String),
+    /// A device is gone for too long, or one the robot cannot move without
+    /// (the motor board): every step fails with this reason until it clears.
+    Failed(String),
+}
+
 pub trait Robot {
     /// Command the wheel rim speeds (m/s, forward positive); held until the
     /// next command. The wheel controllers below track them.
@@ -116,5 +129,15 @@ pub trait Robot {
     /// How many times the robot has touched something since start.
     fn collisions(&self) -> u32 {
         0
+    }
+
+    /// Checked every control period, before the tree is ticked.
+    fn health(&mut self) -> Health {
+        Health::Ok
+    }
+
+    /// Link quality of the device links, for the run report (`links`).
+    fn links(&self) -> Option<serde_json::Value> {
+        None
     }
 }

@@ -76,6 +76,12 @@ impl<C: Context> Behavior<C> for ActionLeaf<C> {
     }
 
     fn tick(&mut self, exec: &mut Exec<'_, C>, fresh: bool, name: &str) -> Outcome {
+        if let Some(reason) = exec.ctx.fault() {
+            if !fresh {
+                self.action.on_halted(exec.ctx);
+            }
+            return Outcome::Failure(reason);
+        }
         let status = if fresh {
             self.action.on_start(exec.ctx)
         } else {

@@ -38,6 +38,13 @@ pub trait Context {
     fn on_halted(&mut self, node: NodeId, name: &str) {
         let _ = (node, name);
     }
+
+    /// A reason no action can do its work now (a device link is down):
+    /// while it is `Some`, every action ticked is halted and fails with it,
+    /// so each step's failure policy decides what happens next.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// One status change, as reported to [`Context::on_status_change`].

@@ -58,6 +58,8 @@ pub struct Link<'a> {
     /// Their signs give the direction-blind encoders a direction.
     pub commanded_mps: (f64, f64),
     pub interlock: ReversalInterlock,
+    /// Set from [`Robot::health`] while a device has failed.
+    pub fault: Option<String>,
 }
 
 impl Link<'_> {
@@ -342,6 +344,10 @@ impl ExecContext<'_> {
 impl Context for ExecContext<'_> {
     fn now_s(&self) -> f64 {
         self.link.robot.now_s()
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.link.fault.clone()
     }
 
     fn blackboard(&mut self) -> &mut Blackboard {

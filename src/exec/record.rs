@@ -87,6 +87,9 @@ pub struct Report {
     /// What the camera's obstacle layer saw.
     #[serde(default)]
     pub floor_camera: super::floor::FloorCameraStats,
+    /// Device link quality (hardware runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub links: Option<serde_json::Value>,
 }
 
 /// A known sensor the camera saw: its place in the bundle and the camera's estimate.

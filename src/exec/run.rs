@@ -11,7 +11,7 @@ use crate::bundle::Bundle;
 use crate::localize::WheelOdometry;
 use crate::mission::check::Checked;
 use crate::plan::ObstacleLayer;
-use crate::robot::Pose2;
+use crate::robot::{Health, Pose2};
 use crate::robot::Robot;
 use std::rc::Rc;
 use std::sync::Arc;
@@ -131,6 +131,7 @@ pub fn run(
                 sensors_detected: detected_before,
                 sensors_confirmed: Vec::new(),
                 floor_camera: Default::default(),
+                links: robot.links(),
             };
             run_dir.write_report(&report)?;
             return Ok(report);
@@ -195,8 +196,10 @@ pub fn run(
             robot,
             commanded_mps: (0.0, 0.0),
             interlock: Default::default(),
+            fault: None,
         },
     };
+    let mut holding: Option<String> = None;
     let mut tree = Tree::new(root);
     let distance_before = cp.map_or(0.0, |c| c.distance_m);
     let collisions_before = cp.map_or(0, |c| c.collisions);
@@ -227,6 +230,33 @@ pub fn run(
                 Outcome::Interrupted,
                 Some("interrupted (Ctrl-C)".to_string()),
             );
+        }
+        // A device that is away holds the robot still (the tree waits);
+        // one that failed fails every action, and the steps' policies decide.
+        match ctx.link.robot.health() {
+            Health::Ok => {
+                if let Some(reason) = holding.take() {
+                    device_event(&mut ctx, format!("resumed: {reason} is over"));
+                }
+                ctx.link.fault = None;
+            }
+            Health::Holding(reason) => {
+                if holding.is_none() {
+                    ctx.stop();
+                    device_event(&mut ctx, format!("holding still: {reason}"));
+                }
+                holding = Some(reason);
+                ctx.link.robot.advance(ctx.settings.control_dt_s);
+                continue;
+            }
+            Health::Failed(reason) => {
+                if ctx.link.fault.is_none() {
+                    ctx.stop();
+                    device_event(&mut ctx, format!("device fault: {reason}"));
+                }
+                holding = None;
+                ctx.link.fault = Some(reason);
+            }
         }
         let status = tree.tick(&mut ctx);
         if status != Status::Running {
@@ -376,6 +406,7 @@ pub fn run(
                 .collect(),
             ..ctx.nav.floor.stats.clone()
         },
+        links: ctx.link.robot.links(),
     };
     ctx.record.run.write_report(&report)?;
     Ok(report)
@@ -515,4 +546,13 @@ fn start_modules(
         ),
         detector,
     })
+}
+
+/// A device going away or coming back: in the log and the trace.
+fn device_event(ctx: &mut ExecContext, message: String) {
+    let t = ctx.link.robot.now_s();
+    ctx.record
+        .run
+        .trace(&serde_json::json!({ "t": t, "event": "device", "message": message }));
+    ctx.record.log(t, message);
 }

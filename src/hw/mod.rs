@@ -9,4 +9,5 @@
 //! devices through `std::io::Read + Write` transports with timeouts.
 
 pub mod board;
+pub mod port;
 pub mod scip;

@@ -2,3 +2,5 @@
 //! the host's driver, and an emulator of the board for `rover sim-device`.
 
 pub mod protocol;
+pub mod driver;
+pub mod emulator;
