@@ -58,6 +58,48 @@ enum Command {
         /// Override the world's RNG seed.
         #[arg(long)]
         seed: Option<u64>,
+        /// Run on the real robot: its motor board at serial:PORT[@BAUD]
+        /// (115200 by default), at wall-clock pace.
+        #[arg(long, value_name = "serial:PORT", requires = "lidar")]
+        robot: Option<String>,
+        /// The robot's URG-04LX: scip:PORT, or scip-tcp:HOST:PORT for an
+        /// Ethernet model (or `rover sim-device --tcp`).
+        #[arg(long, value_name = "scip:PORT", requires = "robot")]
+        lidar: Option<String>,
+        /// The robot's camera: sim-tcp:HOST:PORT (`rover sim-device
+        /// --camera-tcp`). Without one, missions with camera steps are refused.
+        #[arg(long, value_name = "sim-tcp:HOST:PORT", requires = "robot")]
+        camera: Option<String>,
+    },
+    /// Emulate the seed robot's devices, backed by the simulator at
+    /// wall-clock pace: the motor board and the URG-04LX on pseudo-terminals
+    /// (and the lidar on TCP), for `rover exec --robot serial:… --lidar
+    /// scip:…`. Faults are typed on stdin (see docs/hardware.md).
+    SimDevice {
+        world: PathBuf,
+        /// The robot profile (default: the seed's robot).
+        #[arg(long, value_name = "PROFILE")]
+        robot: Option<PathBuf>,
+        /// Make DIR/board and DIR/lidar links to the ports; they survive
+        /// an unplug and plug back in.
+        #[arg(long, value_name = "DIR")]
+        dir: Option<PathBuf>,
+        /// Also serve the lidar on 127.0.0.1:PORT (0: any free port).
+        #[arg(long, value_name = "PORT")]
+        tcp: Option<u16>,
+        /// Serve the simulated camera on 127.0.0.1:PORT (0: any free port),
+        /// for `rover exec --camera sim-tcp:…`.
+        #[arg(long, value_name = "PORT")]
+        camera_tcp: Option<u16>,
+        /// Override the world's RNG seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Emulate a board of this protocol version (tests).
+        #[arg(long, value_name = "N")]
+        board_version: Option<u8>,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "SECONDS")]
+        duration: Option<f64>,
     },
     /// Measure how fast the simulator runs missions: simulated seconds per
     /// wall second, with the camera off (as `exec` runs today) and on (every
@@ -483,6 +525,9 @@ pub fn main() -> ExitCode {
             out,
             resume,
             seed,
+            robot,
+            lidar,
+            camera,
         } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
@@ -490,6 +535,28 @@ pub fn main() -> ExitCode {
             out,
             resume,
             seed,
+            robot,
+            lidar,
+            camera,
+        }),
+        Command::SimDevice {
+            world,
+            robot,
+            dir,
+            tcp,
+            camera_tcp,
+            seed,
+            board_version,
+            duration,
+        } => crate::cmd::sim_device::run(crate::cmd::sim_device::SimDeviceArgs {
+            world,
+            robot,
+            dir,
+            tcp,
+            camera_tcp,
+            seed,
+            board_version,
+            duration_s: duration,
         }),
     };
     ExitCode::from(outcome.code())

@@ -21,6 +21,12 @@ pub struct ExecArgs {
     pub out: Option<PathBuf>,
     pub resume: Option<PathBuf>,
     pub seed: Option<u64>,
+    /// `serial:PORT[@BAUD]`: the motor board; the real robot instead of the simulator.
+    pub robot: Option<String>,
+    /// `scip:PORT` or `scip-tcp:HOST:PORT`: the URG-04LX (with `robot`).
+    pub lidar: Option<String>,
+    /// `sim-tcp:HOST:PORT`: the simulator's camera (with `robot`).
+    pub camera: Option<String>,
 }
 
 pub(super) fn usage(msg: impl std::fmt::Display) -> Outcome {
@@ -76,17 +82,23 @@ pub fn exec(args: ExecArgs) -> Outcome {
         }
     };
     eprint_diags(&checked.warnings, Some(&source));
-    let (mut sim, truth_layout) = match simulator(
-        &checked,
-        &mission_path,
-        args.sim.as_deref(),
-        args.seed,
-        resume.as_ref(),
-        // The camera's obstacle layer runs whenever the robot drives.
-        true,
-    ) {
-        Ok(s) => s,
-        Err(o) => return o,
+    let (mut robot, truth_layout): (Box<dyn crate::robot::Robot>, _) = match &args.robot {
+        Some(board) => match hardware(board, args.lidar.as_deref(), &checked, &args) {
+            Ok(r) => (Box::new(r), None),
+            Err(o) => return o,
+        },
+        None => match simulator(
+            &checked,
+            &mission_path,
+            args.sim.as_deref(),
+            args.seed,
+            resume.as_ref(),
+            // The camera's obstacle layer runs whenever the robot drives.
+            true,
+        ) {
+            Ok((sim, truth)) => (Box::new(sim), Some(truth)),
+            Err(o) => return o,
+        },
     };
     let run_dir = match &args.resume {
         Some(dir) => RunDir::open(dir.clone()),
@@ -115,12 +127,12 @@ pub fn exec(args: ExecArgs) -> Outcome {
         realtime: args.realtime,
         interrupt,
         progress,
-        truth_layout: Some(truth_layout),
+        truth_layout,
     };
     let report = match run(
         &checked,
         &source.text,
-        &mut sim,
+        robot.as_mut(),
         &mut run_dir,
         resume.as_ref(),
         &run_options,
@@ -133,6 +145,77 @@ pub fn exec(args: ExecArgs) -> Outcome {
         RunOutcome::Succeeded => Outcome::Ok,
         _ => Outcome::Invalid,
     }
+}
+
+/// The real robot: the board at `board` (`serial:PORT[@BAUD]`), the lidar
+/// at `lidar`. Reports its own errors (exit 2: a port or device problem).
+fn hardware(
+    board: &str,
+    lidar: Option<&str>,
+    checked: &check::Checked,
+    args: &ExecArgs,
+) -> Result<crate::hw::robot::SerialRobot, Outcome> {
+    use crate::hw::port::parse_address;
+    if args.sim.is_some() || args.seed.is_some() {
+        return Err(usage("--sim and --seed are for the simulator, not with --robot"));
+    }
+    let Some(path) = board.strip_prefix("serial:") else {
+        return Err(usage(format!(
+            "--robot `{board}`: give serial:PORT[@BAUD], e.g. serial:/dev/ttyACM0"
+        )));
+    };
+    let board = parse_address(path, false, crate::cmd::sim_device::BOARD_BAUD).map_err(usage)?;
+    let Some(lidar) = lidar else {
+        return Err(usage(
+            "--robot needs --lidar scip:PORT (or scip-tcp:HOST:PORT): rover cannot localize without its lidar",
+        ));
+    };
+    let lidar = if let Some(p) = lidar.strip_prefix("scip-tcp:") {
+        parse_address(p, true, 0)
+    } else if let Some(p) = lidar.strip_prefix("scip:") {
+        // The URG-04LX's USB port ignores the baud rate; its RS-232 one
+        // starts at 19200.
+        parse_address(p, false, 19_200)
+    } else {
+        Err(format!(
+            "--lidar `{lidar}`: give scip:PORT or scip-tcp:HOST:PORT"
+        ))
+    }
+    .map_err(usage)?;
+    let camera = match args.camera.as_deref() {
+        None => None,
+        Some(c) => {
+            let Some(p) = c.strip_prefix("sim-tcp:") else {
+                return Err(usage(format!(
+                    "--camera `{c}`: give sim-tcp:HOST:PORT (`rover sim-device --camera-tcp`); the RealSense D435 driver is not available yet"
+                )));
+            };
+            let Ok(crate::hw::port::Address::Tcp { host, port }) = parse_address(p, true, 0) else {
+                return Err(usage(format!("--camera `{c}`: give sim-tcp:HOST:PORT")));
+            };
+            Some(
+                crate::hw::camera::SimCameraLink::connect(&host, port)
+                    .map_err(|e| usage(format!("cannot open the camera: {e}")))?,
+            )
+        }
+    };
+    if camera.is_none()
+        && let Some(step) = checked.plan.first_camera_step()
+    {
+        return Err(usage(format!(
+            "{}: line {}: `{}` needs the camera, and there is none (the RealSense D435 driver is not available yet; --camera sim-tcp:HOST:PORT takes the simulator's); missions without camera steps run",
+            checked.plan.source.display(),
+            step.0,
+            step.1
+        )));
+    }
+    crate::hw::robot::SerialRobot::open(
+        &board,
+        &lidar,
+        camera,
+        checked.robot.camera.frame_rate_hz,
+    )
+    .map_err(usage)
 }
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's

@@ -13,6 +13,7 @@ pub mod modules;
 pub mod picture;
 pub mod plan;
 pub mod scen;
+pub mod sim_device;
 pub mod skeleton;
 pub mod slam;
 pub mod vision;

@@ -9,5 +9,7 @@
 //! devices through `std::io::Read + Write` transports with timeouts.
 
 pub mod board;
+pub mod camera;
 pub mod port;
+pub mod robot;
 pub mod scip;

@@ -166,6 +166,20 @@ impl Plan {
     }
 }
 
+impl Plan {
+    /// The first step that looks for sensors with the camera (`sweep`,
+    /// `detect`): its line and text.
+    pub fn first_camera_step(&self) -> Option<(usize, String)> {
+        fn walk(steps: &[PlanStep]) -> Option<(usize, String)> {
+            steps.iter().find_map(|s| match &s.action {
+                Action::Sweep { .. } | Action::Detect { .. } => Some((s.line, s.text.clone())),
+                a => a.body().into_iter().find_map(walk),
+            })
+        }
+        walk(&self.steps)
+    }
+}
+
 impl Action {
     pub fn body(&self) -> Vec<&[PlanStep]> {
         match self {

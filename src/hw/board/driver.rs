@@ -27,10 +27,13 @@ pub enum BoardError {
         source: std::io::Error,
     },
     #[error(
-        "{address}: no rover board answered within {secs:.1} s{noise}",
-        secs = HELLO_FOR.as_secs_f64()
+        "{address}: no rover board answered within {secs:.1} s{noise}"
     )]
-    NoAnswer { address: String, noise: String },
+    NoAnswer {
+        address: String,
+        secs: f64,
+        noise: String,
+    },
     #[error(
         "{address}: the board speaks protocol version {board}, rover speaks {PROTOCOL_VERSION}; flash the firmware in firmware/ (see firmware/README.md)"
     )]
@@ -89,7 +92,10 @@ pub struct Board {
     seq: u8,
     splitter: Splitter,
     outstanding: VecDeque<(u8, Instant)>,
-    last_reply: Instant,
+    /// When the first request since the last reply went out: the board is
+    /// silent only when it leaves a request unanswered, not when rover
+    /// itself asked nothing for a while.
+    unanswered_since: Option<Instant>,
     state: Option<State>,
     ticks: [u64; 2],
     last_raw: Option<[u32; 2]>,
@@ -107,13 +113,14 @@ impl Board {
             address: name.clone(),
             source,
         })?;
-        Board::handshake(link, name, BoardStats::default())
+        Board::handshake(link, name, BoardStats::default(), HELLO_FOR)
     }
 
     fn handshake(
         mut link: Box<dyn Link>,
         address: String,
         stats: BoardStats,
+        hello_for: Duration,
     ) -> Result<Board, BoardError> {
         let io = |source| BoardError::Io {
             address: address.clone(),
@@ -124,7 +131,7 @@ impl Board {
         let mut noise = 0u64;
         let mut seq = 0u8;
         let mut buf = [0u8; 256];
-        while start.elapsed() < HELLO_FOR {
+        while start.elapsed() < hello_for {
             link.send(&Request::Hello.encode(seq)).map_err(io)?;
             let asked = Instant::now();
             while asked.elapsed() < HELLO_EVERY {
@@ -141,7 +148,7 @@ impl Board {
                                     seq: seq.wrapping_add(1),
                                     splitter: Splitter::default(),
                                     outstanding: VecDeque::new(),
-                                    last_reply: Instant::now(),
+                                    unanswered_since: None,
                                     state: None,
                                     ticks: [0; 2],
                                     last_raw: None,
@@ -185,7 +192,11 @@ impl Board {
             " (nothing came back: is it powered, flashed with firmware/, and set to the same baud rate?)"
                 .to_string()
         };
-        Err(BoardError::NoAnswer { address, noise })
+        Err(BoardError::NoAnswer {
+            address,
+            secs: hello_for.as_secs_f64(),
+            noise,
+        })
     }
 
     pub fn name(&self) -> &str {
@@ -196,7 +207,9 @@ impl Board {
     pub fn request(&mut self, request: Request) -> std::io::Result<()> {
         let bytes = request.encode(self.seq);
         self.link.send(&bytes)?;
-        self.outstanding.push_back((self.seq, Instant::now()));
+        let now = Instant::now();
+        self.outstanding.push_back((self.seq, now));
+        self.unanswered_since.get_or_insert(now);
         self.seq = self.seq.wrapping_add(1);
         self.stats.requests += 1;
         Ok(())
@@ -249,7 +262,7 @@ impl Board {
         self.stats
             .rtt_ms
             .push(now.duration_since(sent).as_secs_f32() * 1000.0);
-        self.last_reply = now;
+        self.unanswered_since = None;
         match reply {
             Reply::State(s) => {
                 let raw = [s.left_ticks, s.right_ticks];
@@ -270,9 +283,10 @@ impl Board {
         }
     }
 
-    /// Time since the last valid reply.
+    /// How long the board has left a request unanswered.
     pub fn silent_for(&self) -> Duration {
-        self.last_reply.elapsed()
+        self.unanswered_since
+            .map_or(Duration::ZERO, |t| t.elapsed())
     }
 
     pub fn state(&self) -> Option<State> {
@@ -286,7 +300,11 @@ impl Board {
     }
 
     /// Reopens the port after it went away; the counts go on.
-    pub fn reconnect(self, address: &Address) -> Result<Board, (BoardError, Board)> {
+    pub fn reconnect(
+        self,
+        address: &Address,
+        hello_for: Duration,
+    ) -> Result<Board, (BoardError, Board)> {
         let name = address.to_string();
         let link = match port::open(address) {
             Ok(l) => l,
@@ -302,7 +320,7 @@ impl Board {
         };
         let mut stats = self.stats.clone();
         stats.reconnects += 1;
-        match Board::handshake(link, name, stats) {
+        match Board::handshake(link, name, stats, hello_for) {
             Ok(mut b) => {
                 b.ticks = self.ticks;
                 Ok(b)

@@ -1,0 +1,331 @@
+//! Hardware in the loop: `rover sim-device` emulates the board and the
+//! URG-04LX on pseudo-terminals, backed by the simulator at wall-clock
+//! pace, and rover drives them through its real serial drivers.
+//!
+//! These run in wall-clock time, so they take one lock: two at once would
+//! share the machine's cores and each other's timing.
+
+mod common;
+use common::*;
+use rover::hw::board::driver::Board;
+use rover::hw::board::protocol::{Request, flags};
+use rover::hw::port::Address;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+static WALL_CLOCK: Mutex<()> = Mutex::new(());
+
+fn serial() -> MutexGuard<'static, ()> {
+    WALL_CLOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A running `rover sim-device`: its stdin for faults, its log lines.
+struct Device {
+    child: Child,
+    stdin: ChildStdin,
+    lines: Arc<Mutex<Vec<String>>>,
+    dir: PathBuf,
+    camera_port: Option<u16>,
+    lidar_tcp: Option<String>,
+}
+
+impl Device {
+    fn start(name: &str, extra: &[&str]) -> Device {
+        let dir = std::env::temp_dir().join(format!("rover-hw-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rover"))
+            .args(["sim-device", "maps/plant.world.yaml", "--dir"])
+            .arg(dir.join("dev"))
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start sim-device");
+        let stdin = child.stdin.take().unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        {
+            let lines = Arc::clone(&lines);
+            std::thread::spawn(move || {
+                for l in BufReader::new(stdout).lines().map_while(Result::ok) {
+                    lines.lock().unwrap().push(l);
+                }
+            });
+        }
+        let mut d = Device {
+            child,
+            stdin,
+            lines,
+            dir,
+            camera_port: None,
+            lidar_tcp: None,
+        };
+        d.wait_for("ready", Duration::from_secs(20));
+        for l in d.log() {
+            if let Some(a) = l.split("camera tcp ").nth(1) {
+                d.camera_port = a.rsplit(':').next().and_then(|p| p.trim().parse().ok());
+            }
+            if let Some(a) = l.split("lidar tcp ").nth(1) {
+                d.lidar_tcp = Some(a.trim().to_string());
+            }
+        }
+        d
+    }
+
+    fn log(&self) -> Vec<String> {
+        self.lines.lock().unwrap().clone()
+    }
+
+    fn wait_for(&self, text: &str, limit: Duration) -> String {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            if let Some(l) = self.log().into_iter().find(|l| l.contains(text)) {
+                return l;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!("sim-device never said `{text}`:\n{}", self.log().join("\n"));
+    }
+
+    fn say(&mut self, command: &str) {
+        writeln!(self.stdin, "{command}").unwrap();
+        self.stdin.flush().unwrap();
+    }
+
+    fn port(&self, which: &str) -> String {
+        self.dir.join("dev").join(which).display().to_string()
+    }
+
+    fn exec_args(&self, mission: &str) -> Vec<String> {
+        let mut a = vec![
+            "exec".to_string(),
+            mission.to_string(),
+            "--robot".into(),
+            format!("serial:{}", self.port("board")),
+            "--lidar".into(),
+            format!("scip:{}", self.port("lidar")),
+            "--out".into(),
+            self.dir.join("runs").display().to_string(),
+        ];
+        if let Some(p) = self.camera_port {
+            a.push("--camera".into());
+            a.push(format!("sim-tcp:127.0.0.1:{p}"));
+        }
+        a
+    }
+
+    fn exec(&self, mission: &str) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_rover"));
+        c.args(self.exec_args(mission))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        c
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn report(dir: &Path) -> serde_json::Value {
+    let runs = dir.join("runs");
+    let run = std::fs::read_dir(&runs)
+        .expect("runs folder")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .max()
+        .expect("a run");
+    serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap()).unwrap()
+}
+
+/// The board's watchdog, measured on the board's own clock: motors on,
+/// then no frame for a while; the first frame after shows the stop.
+#[test]
+fn the_board_watchdog_stops_the_motors_200_ms_after_the_last_frame() {
+    let _g = serial();
+    let dev = Device::start("watchdog", &[]);
+    let address = Address::Serial {
+        path: dev.port("board").into(),
+        baud: 115_200,
+    };
+    let mut board = Board::connect(&address).expect("connect");
+    assert_eq!(board.version.protocol, 1);
+    assert_eq!(board.version.ticks_per_wheel_rev, 1536);
+    let set = Request::SetSpeeds {
+        left_mm_s: 200,
+        right_mm_s: 200,
+    };
+    for _ in 0..10 {
+        board.request(set).unwrap();
+        board.poll(Duration::from_millis(20)).unwrap();
+    }
+    let s = board.state().expect("a state");
+    assert_ne!(s.flags & flags::MOTORS_ON, 0, "{s:?}");
+    std::thread::sleep(Duration::from_millis(400));
+    let line = dev.wait_for("watchdog stopped the motors", Duration::from_secs(2));
+    let silent_ms: u64 = line
+        .split(", ")
+        .nth(1)
+        .and_then(|w| w.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    // 200 ms, plus the emulator's loop (about 1 ms).
+    assert!((200..=210).contains(&silent_ms), "{line}");
+    board.request(Request::Heartbeat).unwrap();
+    board.poll(Duration::from_millis(100)).unwrap();
+    let s = board.state().unwrap();
+    assert_eq!(s.flags & flags::MOTORS_ON, 0, "{s:?}");
+    assert_ne!(s.flags & flags::WATCHDOG_STOP, 0, "{s:?}");
+    let stats = board.stats.clone();
+    assert_eq!(stats.lost + stats.crc_errors, 0, "{stats:?}");
+    assert!(stats.rtt_summary().unwrap()[3] < 100.0, "{stats:?}");
+}
+
+/// rover killed mid-drive: nothing more comes, and the board stops.
+#[test]
+fn killing_rover_mid_mission_lets_the_board_stop_the_motors() {
+    let _g = serial();
+    let dev = Device::start("kill", &[]);
+    let mut exec = dev.exec("missions/route.mis").spawn().unwrap();
+    // Driving to hall-centre by then.
+    std::thread::sleep(Duration::from_secs(6));
+    assert!(!dev.log().iter().any(|l| l.contains("watchdog")));
+    exec.kill().unwrap();
+    let _ = exec.wait();
+    let line = dev.wait_for("watchdog stopped the motors", Duration::from_secs(2));
+    let silent_ms: u64 = line
+        .split(", ")
+        .nth(1)
+        .and_then(|w| w.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(silent_ms <= 210, "{line}");
+}
+
+/// The board goes silent: rover stops and ends the mission with the reason.
+#[test]
+fn a_silent_board_fails_the_step_with_a_reason() {
+    let _g = serial();
+    let mut dev = Device::start("silent", &[]);
+    let exec = dev.exec("missions/route.mis").spawn().unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    dev.say("silence board");
+    let silenced = Instant::now();
+    let out = exec.wait_with_output().unwrap();
+    let took = silenced.elapsed();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("motor board"), "{stdout}");
+    assert!(stdout.contains("no reply for"), "{stdout}");
+    // The fault comes 0.3 s after the last reply; the rest is writing files.
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    let r = report(&dev.dir);
+    let trace_dir = std::fs::read_dir(dev.dir.join("runs"))
+        .unwrap()
+        .filter_map(Result::ok)
+        .next()
+        .unwrap()
+        .path();
+    let trace = std::fs::read_to_string(trace_dir.join("trace.jsonl")).unwrap();
+    let fault = trace
+        .lines()
+        .find(|l| l.contains("\"device fault"))
+        .expect("a device event");
+    let e: serde_json::Value = serde_json::from_str(fault).unwrap();
+    // Then the wheels: the last pose line after the fault commands zero.
+    let after: Vec<serde_json::Value> = trace
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|p| p["event"] == "pose" && p["t"].as_f64() > e["t"].as_f64())
+        .collect();
+    assert!(
+        after
+            .iter()
+            .all(|p| p["wheels_mps"] == serde_json::json!([0.0, 0.0])),
+        "{after:?}"
+    );
+    assert_eq!(r["outcome"], "failed", "{r}");
+    // The board, silent, still has its watchdog.
+    dev.wait_for("watchdog stopped the motors", Duration::from_secs(2));
+}
+
+#[test]
+fn bad_ports_and_wrong_devices_exit_2_with_a_clear_message() {
+    let _g = serial();
+    let dev = Device::start("bad", &[]);
+    let board = dev.port("board");
+    let lidar = dev.port("lidar");
+    let run = |robot: &str, lidar: &str| {
+        rover(&[
+            "exec",
+            "missions/route.mis",
+            "--robot",
+            robot,
+            "--lidar",
+            lidar,
+            "--out",
+            &dev.dir.join("bad-runs").display().to_string(),
+        ])
+    };
+    let r = run("serial:/dev/ttyNOPE9", &format!("scip:{lidar}"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("/dev/ttyNOPE9"), "{}", r.stderr);
+    let r = run(&format!("serial:{board}@57600"), &format!("scip:{lidar}"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("no rover board answered"), "{}", r.stderr);
+    assert!(r.stderr.contains("57600"), "{}", r.stderr);
+    // The board's port where the lidar should be: not a URG.
+    let r = run(&format!("serial:{board}"), &format!("scip:{board}"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("lidar"), "{}", r.stderr);
+    // Busy: another program holds the board's port.
+    let held = rover::hw::port::Serial::open(Path::new(&board), 115_200).expect("open");
+    let r = run(&format!("serial:{board}"), &format!("scip:{lidar}"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("busy"), "{}", r.stderr);
+    drop(held);
+    let r = run("usb:/dev/x", &format!("scip:{lidar}"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("serial:PORT"), "{}", r.stderr);
+    // A mission that looks for sensors, with no camera.
+    let r = rover(&[
+        "exec",
+        "missions/plant.mis",
+        "--robot",
+        &format!("serial:{board}"),
+        "--lidar",
+        &format!("scip:{lidar}"),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("needs the camera"), "{}", r.stderr);
+}
+
+#[test]
+fn a_board_of_another_protocol_version_is_refused() {
+    let _g = serial();
+    let dev = Device::start("version", &["--board-version", "2"]);
+    let r = rover(&[
+        "exec",
+        "missions/route.mis",
+        "--robot",
+        &format!("serial:{}", dev.port("board")),
+        "--lidar",
+        &format!("scip:{}", dev.port("lidar")),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("protocol version 2, rover speaks 1"),
+        "{}",
+        r.stderr
+    );
+}
