@@ -456,7 +456,9 @@ mod tests {
         bytes.extend(Request::Heartbeat.encode(3));
         let mut s = Splitter::default();
         let mut frames = Vec::new();
-        s.feed(&bytes, |f| frames.push(decode_request(f).map(|f| f.message)));
+        s.feed(&bytes, |f| {
+            frames.push(decode_request(f).map(|f| f.message))
+        });
         assert_eq!(frames[0], Ok(Request::Hello));
         assert!(frames[1].is_err());
         assert_eq!(frames[2], Ok(Request::Heartbeat));
