@@ -42,3 +42,11 @@ flash: build/rover-board.hex
 
 clean:
 	rm -rf build
+
+# The image on simavr with its UART on a pty (needs libsimavr-dev).
+sim: build/board_sim
+
+build/board_sim: sim/board_sim.c
+	@mkdir -p build
+	$(HOST_CC) -std=gnu99 -O2 -Wall -Wextra -Werror -I/usr/include/simavr -I/usr/include/simavr/parts \
+		-o $@ sim/board_sim.c -lsimavrparts -lsimavr -lelf -lpthread -lutil
