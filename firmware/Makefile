@@ -49,4 +49,4 @@ sim: build/board_sim
 build/board_sim: sim/board_sim.c
 	@mkdir -p build
 	$(HOST_CC) -std=gnu99 -O2 -Wall -Wextra -Werror -I/usr/include/simavr -I/usr/include/simavr/parts \
-		-o $@ sim/board_sim.c -lsimavrparts -lsimavr -lelf -lpthread -lutil
+		-o $@ sim/board_sim.c -lsimavrparts -lsimavr -lelf -lpthread -lutil -lm

@@ -9,7 +9,8 @@
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
-use std::sync::OnceLock;
+use std::sync::{OnceLock, mpsc};
+use std::time::{Duration, Instant};
 
 use rover::control::Pid;
 use rover::hw::board::protocol::{
@@ -494,4 +495,199 @@ fn the_c_pid_gives_rovers_duties() {
         }
         eprintln!("wheel {side}: worst |rover - C| duty {worst:.2e}");
     }
+}
+
+fn board_sim_path() -> &'static PathBuf {
+    static SIM: OnceLock<PathBuf> = OnceLock::new();
+    SIM.get_or_init(|| {
+        assert!(
+            Path::new("/usr/include/simavr/sim_avr.h").is_file(),
+            "simavr's headers are missing: run scripts/setup (it installs libsimavr-dev)"
+        );
+        make("sim");
+        firmware_dir().join("build/board_sim")
+    })
+}
+
+/// rover's side of a serial link to the simulated board, over its pty.
+struct Link {
+    port: std::fs::File,
+    bytes: std::sync::mpsc::Receiver<u8>,
+}
+
+impl Link {
+    /// Sends a request and waits up to `timeout` for a frame that decodes.
+    fn request(&mut self, seq: u8, request: Request, timeout: Duration) -> Option<Frame<Reply>> {
+        self.port.write_all(&request.encode(seq)).unwrap();
+        self.port.flush().unwrap();
+        let deadline = Instant::now() + timeout;
+        let mut splitter = Splitter::default();
+        loop {
+            let left = deadline.checked_duration_since(Instant::now())?;
+            let b = self.bytes.recv_timeout(left).ok()?;
+            let mut got = None;
+            splitter.feed(&[b], |f| got = decode_reply(f).ok());
+            // A late answer to an earlier request is not this one's.
+            if let Some(frame) = got.filter(|f| f.seq == seq) {
+                return Some(frame);
+            }
+        }
+    }
+
+    fn state(&mut self, seq: u8, request: Request) -> State {
+        // Generous: simavr on a loaded machine may run below real time.
+        let frame = self
+            .request(seq, request, Duration::from_secs(3))
+            .unwrap_or_else(|| panic!("no reply to {request:?}"));
+        assert_eq!(frame.seq, seq);
+        match frame.message {
+            Reply::State(s) => s,
+            other => panic!("{request:?} -> {other:?}"),
+        }
+    }
+}
+
+/// Kills the simulator however the test ends.
+struct Sim(Child);
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The real image on simavr (firmware/sim/board_sim.c: UART0 on a pty,
+/// encoder edges in proportion to the PWM duty), spoken to over the pty
+/// with rover's codec.
+#[test]
+fn the_image_on_simavr_answers_rover_and_its_watchdog_stops_the_motors() {
+    let elf = avr_image();
+    let mut sim = Sim(Command::new(board_sim_path())
+        .arg(elf)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("board_sim runs"));
+    // Its stdout: "pty PATH", then "motors on|off MS" (simulated ms).
+    let (lines_tx, lines) = mpsc::channel::<String>();
+    let stdout = BufReader::new(sim.0.stdout.take().unwrap());
+    std::thread::spawn(move || {
+        for line in stdout.lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let pty = loop {
+        let line = lines
+            .recv_timeout(Duration::from_secs(10))
+            .expect("board_sim names its pty");
+        if let Some(p) = line.strip_prefix("pty ") {
+            break p.to_string();
+        }
+    };
+    // Raw, as a serial port: no echo, no newline translation.
+    let stty = Command::new("stty")
+        .args(["-F", &pty, "raw", "-echo"])
+        .status()
+        .expect("stty runs");
+    assert!(stty.success());
+    let port = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&pty)
+        .unwrap();
+    let (bytes_tx, bytes) = mpsc::channel();
+    let mut reader = port.try_clone().unwrap();
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 256];
+        while let Ok(n @ 1..) = std::io::Read::read(&mut reader, &mut buf) {
+            if buf[..n].iter().any(|&b| bytes_tx.send(b).is_err()) {
+                break;
+            }
+        }
+    });
+    let mut link = Link { port, bytes };
+
+    let hello = (0..3)
+        .find_map(|seq| link.request(seq, Request::Hello, Duration::from_secs(3)))
+        .expect("the board answers HELLO");
+    assert!(
+        matches!(
+            hello.message,
+            Reply::Version(Version {
+                protocol: 1,
+                pid_rate_hz: 50,
+                ticks_per_wheel_rev: 1536,
+                ..
+            })
+        ),
+        "{hello:?}"
+    );
+
+    let go = Request::SetSpeeds {
+        left_mm_s: 300,
+        right_mm_s: 200,
+    };
+    let first = link.state(10, go);
+    assert_eq!(first.flags, flags::MOTORS_ON);
+    // Rover's pace: a request each 20 ms, for two seconds; the wheels'
+    // speeds are taken over the second one, once the PIDs have settled.
+    let mut last = first;
+    let mut first = first;
+    for seq in 11..111u8 {
+        std::thread::sleep(Duration::from_millis(20));
+        last = link.state(seq, Request::Heartbeat);
+        assert_eq!(last.flags, flags::MOTORS_ON, "{last:?}");
+        if seq == 60 {
+            first = last;
+        }
+    }
+    let dt_s = f64::from(last.board_ms - first.board_ms) / 1000.0;
+    let tick_mm = std::f64::consts::PI * 145.0 / 1536.0;
+    let speed = |a: u32, b: u32| f64::from(b.wrapping_sub(a)) * tick_mm / dt_s;
+    let (left, right) = (
+        speed(first.left_ticks, last.left_ticks),
+        speed(first.right_ticks, last.right_ticks),
+    );
+    eprintln!(
+        "simavr: SET_SPEEDS 300/200 mm/s, the wheels over {dt_s:.3} board-s after 1 s: {left:.0}/{right:.0} mm/s"
+    );
+    // The PIDs hold the setpoints (loosely: the motor model is crude).
+    assert!((left - 300.0).abs() < 60.0, "left {left} mm/s");
+    assert!((right - 200.0).abs() < 60.0, "right {right} mm/s");
+
+    // Silence: the board's watchdog cuts the motors 200 ms after the last
+    // frame, on its own clock.
+    let mut off = None;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        let Ok(line) = lines.recv_timeout(left) else {
+            break;
+        };
+        let mut f = line.split_whitespace();
+        if let (Some("motors"), Some(state), Some(ms)) = (f.next(), f.next(), f.next()) {
+            let ms: f64 = ms.parse().unwrap();
+            if ms > f64::from(last.board_ms) {
+                // The last change wins: a duty crossing zero is no stop.
+                off = (state == "off").then_some(ms);
+                if off.is_some() {
+                    // Wait a little for any change after it.
+                    if let Ok(more) = lines.recv_timeout(Duration::from_millis(300)) {
+                        assert!(!more.starts_with("motors on"), "{more}");
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    let off = off.expect("the watchdog cut the motors");
+    let silence = off - f64::from(last.board_ms);
+    eprintln!("simavr: watchdog cut the motors {silence:.1} board-ms after the last frame");
+    assert!((199.0..=205.0).contains(&silence), "{silence} ms");
+    let s = link.state(111, Request::Heartbeat);
+    assert_eq!(s.flags, flags::WATCHDOG_STOP, "{s:?}");
+    assert_eq!(link.state(112, go).flags, flags::MOTORS_ON);
+    assert_eq!(link.state(113, Request::Stop).flags, 0);
 }

@@ -1,7 +1,10 @@
 /* The real firmware image on simavr, wired up as the seed robot: UART0 on
- * a pty (simavr's uart_pty part), and a crude motor per wheel, encoder
- * edges on D2/D3 at a rate proportional to its PWM duty, so the PIDs close
- * their loops. The bumpers (D4..D6) are held released (high).
+ * a pty (simavr's uart_pty part), and a crude motor per wheel: its speed
+ * follows the signed duty (PWM and direction pin) with a first-order lag,
+ * and it makes encoder edges on D2/D3 in proportion to |speed|, so the
+ * PIDs close their loops. The lag matters: a motor that reached its speed
+ * at once would reverse the moment the PID asked it to slow down, and the
+ * direction-blind encoder would read that as too fast, for good. The bumpers (D4..D6) are held released (high).
  *
  *   board_sim build/rover-board.elf
  *
@@ -10,6 +13,7 @@
  * one becomes non-zero, MS being the simulated milliseconds since reset.
  * The simulation is held to wall-clock speed (never ahead of it), so a
  * host's timing means what it would on the robot. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,14 +31,20 @@
  * over 0.297 mm an edge. */
 #define EDGES_PER_S_AT_FULL 2809.0
 #define MOTOR_STEP_US 100
+/* The wheel's time constant, seconds: a guess at the seed's geared motors. */
+#define MOTOR_TAU_S 0.1
 
 /* ATmega328P data-space addresses. */
+#define PORTB 0x25
+#define PORTD 0x2B
+
 #define OCR1AL 0x88
 #define OCR1BL 0x8A
 
 static avr_t *avr;
 static avr_irq_t *encoder_pin[2];
 static double edge_debt[2];
+static double speed[2]; /* -1..1 of full speed */
 static uint8_t encoder_level[2];
 static int motors_were_on = -1;
 
@@ -45,8 +55,11 @@ static avr_cycle_count_t motor_step(avr_t *a, avr_cycle_count_t when, void *para
     (void)param;
     uint8_t pwm[2] = {a->data[OCR1AL], a->data[OCR1BL]};
     for (int i = 0; i < 2; i++) {
+        int forward = i == 0 ? (a->data[PORTD] >> 7) & 1 : a->data[PORTB] & 1;
+        double duty = (forward ? 1.0 : -1.0) * pwm[i] / 255.0;
+        speed[i] += (duty - speed[i]) * (MOTOR_STEP_US * 1e-6) / MOTOR_TAU_S;
         /* Single-channel encoders count edges whatever the direction. */
-        edge_debt[i] += pwm[i] / 255.0 * EDGES_PER_S_AT_FULL * MOTOR_STEP_US * 1e-6;
+        edge_debt[i] += fabs(speed[i]) * EDGES_PER_S_AT_FULL * MOTOR_STEP_US * 1e-6;
         if (edge_debt[i] >= 1.0) {
             edge_debt[i] -= 1.0;
             encoder_level[i] ^= 1;
