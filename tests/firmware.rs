@@ -2,9 +2,15 @@
 //! `docs/board-protocol.md`: the AVR image builds and fits the ATmega328P;
 //! the same protocol.c and pid.c, built for the host as
 //! `firmware/build/host/harness`, answer the frames rover's codec makes with
-//! frames rover's codec reads, and their PIDs give rover's duties.
+//! frames rover's codec reads, and their PIDs give rover's duties; and the
+//! real image, run on simavr (`firmware/sim/board_sim.c`), talks to rover's
+//! codec over a pty and its watchdog keeps the spec's 200 ms.
 //!
-//! Needs make, cc, and avr-gcc (`scripts/setup` installs them).
+//! Needs make, cc, avr-gcc and simavr's library (`scripts/setup` installs
+//! them); without them the tests fail, saying so.
+//!
+//! `cargo test --release --test firmware -- --nocapture` prints the image's
+//! size, the worst C-vs-rover duty difference and simavr's timings.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
