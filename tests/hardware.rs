@@ -197,8 +197,8 @@ fn killing_rover_mid_mission_lets_the_board_stop_the_motors() {
     let _g = serial();
     let dev = Device::start("kill", &[]);
     let mut exec = dev.exec("missions/route.mis").spawn().unwrap();
-    // Driving to hall-centre by then.
-    std::thread::sleep(Duration::from_secs(6));
+    // Driving to hall-centre by then (it waits there from 5.6 s).
+    std::thread::sleep(Duration::from_secs(3));
     assert!(!dev.log().iter().any(|l| l.contains("watchdog")));
     exec.kill().unwrap();
     let _ = exec.wait();
@@ -218,7 +218,7 @@ fn a_silent_board_fails_the_step_with_a_reason() {
     let _g = serial();
     let mut dev = Device::start("silent", &[]);
     let exec = dev.exec("missions/route.mis").spawn().unwrap();
-    std::thread::sleep(Duration::from_secs(6));
+    std::thread::sleep(Duration::from_secs(3));
     dev.say("silence board");
     let silenced = Instant::now();
     let out = exec.wait_with_output().unwrap();

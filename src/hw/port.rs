@@ -68,9 +68,10 @@ impl Serial {
             .timeout(Duration::from_millis(10))
             .open_native()
             .map_err(|e| {
-                let busy = e.to_string().contains("busy")
-                    || e.to_string().contains("Resource temporarily unavailable")
-                    || e.to_string().contains("would block");
+                let text = e.to_string();
+                let busy = ["busy", "exclusive lock", "temporarily unavailable"]
+                    .iter()
+                    .any(|w| text.contains(w));
                 if busy {
                     io::Error::new(
                         io::ErrorKind::ResourceBusy,
@@ -203,10 +204,18 @@ impl Pty {
         &self.path
     }
 
-    /// The baud rate the client set on its end.
+    /// The baud rate the client set on its end. Read through `termios2`,
+    /// which carries any rate as a number (`serialport` sets it so).
     pub fn client_baud(&self) -> Option<u32> {
-        // SAFETY: tcgetattr on an fd this struct owns.
+        // SAFETY: TCGETS2 fills a termios2 on an fd this struct owns.
         unsafe {
+            let mut t: libc::termios2 = std::mem::zeroed();
+            if libc::ioctl(self.slave.as_raw_fd(), libc::TCGETS2, &mut t) == 0 {
+                if t.c_cflag & libc::CBAUD == libc::BOTHER {
+                    return Some(t.c_ospeed);
+                }
+                return baud_of(t.c_cflag & libc::CBAUD);
+            }
             let mut t: libc::termios = std::mem::zeroed();
             if libc::tcgetattr(self.slave.as_raw_fd(), &mut t) != 0 {
                 return None;
