@@ -150,6 +150,22 @@ enum Command {
         #[command(subcommand)]
         command: MapCommand,
     },
+    /// The Hokuyo URG-04LX lidar and its SCIP 2.0 protocol.
+    Lidar {
+        #[command(subcommand)]
+        command: LidarCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum LidarCommand {
+    /// Decode a raw SCIP 2.0 capture (GD/GS/MD/MS replies, one after another).
+    Decode {
+        file: PathBuf,
+        /// Print `index,step,angle_rad,range_mm` rows (index within each scan).
+        #[arg(long)]
+        csv: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -323,6 +339,9 @@ pub fn main() -> ExitCode {
             command: MapCommand::Info { map, json },
         } => crate::cmd::map_info::run(&map, json),
         Command::Modules { json } => crate::cmd::modules::run(json),
+        Command::Lidar {
+            command: LidarCommand::Decode { file, csv },
+        } => crate::cmd::lidar::decode(&file, csv),
         Command::Vision {
             command: VisionCommand::Segment { image, png, robot },
         } => crate::cmd::vision::segment_cmd(&image, &png, robot.as_deref()),

@@ -8,6 +8,7 @@ pub mod dataset;
 pub mod exec;
 pub mod fmt;
 pub mod graph;
+pub mod lidar;
 pub mod map_info;
 pub mod modules;
 pub mod picture;

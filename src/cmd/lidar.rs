@@ -1,0 +1,147 @@
+//! `rover lidar decode FILE [--csv]`: the SCIP 2.0 replies in a raw
+//! URG-04LX capture (GD/GS/MD/MS, one after another), as a summary or as
+//! CSV rows `index,step,angle_rad,range_mm` (index counts within a scan;
+//! ranges as sent, error codes below 20 mm included).
+
+use crate::exit::Outcome;
+use crate::hw::scip::codec::{self, Response};
+use crate::hw::scip::error::{ScipError, status_meaning};
+use crate::hw::scip::scan::{self, UrgScan};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+/// Captures bigger than this are refused rather than read into memory.
+const MAX_CAPTURE_BYTES: u64 = 64 << 20;
+
+/// One reply of the capture, where it starts, and its scan if it has one.
+struct Entry {
+    offset: usize,
+    response: Response,
+    scan: Option<UrgScan>,
+}
+
+pub fn decode(path: &Path, csv: bool) -> Outcome {
+    let bytes = match read(path) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return Outcome::IoError;
+        }
+    };
+    let entries = match parse_capture(&bytes) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return Outcome::Invalid;
+        }
+    };
+    let text = if csv {
+        to_csv(&entries)
+    } else {
+        summary(path, &entries)
+    };
+    // A closed pipe (`| head`) is not an error worth a message.
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    Outcome::Ok
+}
+
+fn read(path: &Path) -> std::io::Result<Vec<u8>> {
+    let len = std::fs::metadata(path)?.len();
+    if len > MAX_CAPTURE_BYTES {
+        return Err(std::io::Error::other(format!(
+            "{len} bytes; the limit is {MAX_CAPTURE_BYTES}"
+        )));
+    }
+    std::fs::read(path)
+}
+
+/// Every reply in `bytes`; errors name the byte offset and line in the file.
+fn parse_capture(bytes: &[u8]) -> Result<Vec<Entry>, ScipError> {
+    let mut entries = Vec::new();
+    let (mut offset, mut line) = (0, 0);
+    while bytes[offset..].iter().any(|&b| b != b'\n' && b != b'\r') {
+        let rest = &bytes[offset..];
+        let shift = |e: ScipError| e.shifted(offset, line);
+        let response = codec::parse_response(rest).map_err(shift)?;
+        let scan = if scan::ScanCommand::from_echo(&response.echo).is_some() && response.status_ok()
+        {
+            scan::decode_scan(&response).map_err(shift)?
+        } else {
+            None
+        };
+        let len = response.len;
+        let lines = response.line_count;
+        entries.push(Entry {
+            offset,
+            response,
+            scan,
+        });
+        offset += len;
+        line += lines;
+    }
+    if entries.is_empty() {
+        return Err(ScipError::Truncated {
+            line: 1,
+            offset: 0,
+            what: "no SCIP reply in the file",
+        });
+    }
+    Ok(entries)
+}
+
+fn to_csv(entries: &[Entry]) -> String {
+    let mut out = String::from("index,step,angle_rad,range_mm\n");
+    for scan in entries.iter().filter_map(|e| e.scan.as_ref()) {
+        for (i, range) in scan.ranges_mm.iter().enumerate() {
+            let _ = writeln!(out, "{i},{},{:.6},{range}", scan.step(i), scan.angle_rad(i));
+        }
+    }
+    out
+}
+
+fn summary(path: &Path, entries: &[Entry]) -> String {
+    let scans = entries.iter().filter(|e| e.scan.is_some()).count();
+    let mut out = format!(
+        "{}: {} repl{}, {scans} scan{}\n",
+        path.display(),
+        entries.len(),
+        if entries.len() == 1 { "y" } else { "ies" },
+        if scans == 1 { "" } else { "s" }
+    );
+    for e in entries {
+        let r = &e.response;
+        let echo = r.echo_str();
+        let status = r.status_str();
+        let _ = write!(
+            out,
+            "byte {}: {echo}  status {status} ({})",
+            e.offset,
+            status_meaning(&echo, &status)
+        );
+        match &e.scan {
+            Some(s) => {
+                let valid: Vec<u32> = s.valid_ranges_mm().collect();
+                let _ = write!(
+                    out,
+                    "\n  timestamp {} ms, steps {}..={} in clusters of {}, {} readings, {} valid",
+                    s.timestamp_ms,
+                    s.first_step,
+                    s.last_step,
+                    s.cluster,
+                    s.ranges_mm.len(),
+                    valid.len()
+                );
+                if let (Some(min), Some(max)) = (valid.iter().min(), valid.iter().max()) {
+                    let _ = write!(out, ", range {min}..={max} mm");
+                }
+            }
+            None if !r.lines.is_empty() => {
+                let _ = write!(out, ", {} data lines", r.lines.len());
+            }
+            None => {}
+        }
+        out.push('\n');
+    }
+    out
+}
