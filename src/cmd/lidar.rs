@@ -1,7 +1,7 @@
 //! `rover lidar decode FILE [--csv]`: the SCIP 2.0 replies in a raw
 //! URG-04LX capture (GD/GS/MD/MS, one after another), as a summary or as
-//! CSV rows `index,step,angle_rad,range_mm` (index counts within a scan;
-//! ranges as sent, error codes below 20 mm included).
+//! CSV rows `index,step,angle_rad,range_mm`, CRLF-ended (index counts
+//! within a scan; ranges as sent, error codes below 20 mm included).
 
 use crate::exit::Outcome;
 use crate::hw::scip::codec::{self, Response};
@@ -91,10 +91,17 @@ fn parse_capture(bytes: &[u8]) -> Result<Vec<Entry>, ScipError> {
 }
 
 fn to_csv(entries: &[Entry]) -> String {
-    let mut out = String::from("index,step,angle_rad,range_mm\n");
+    // CRLF, as RFC 4180 and Python's csv module (which wrote the
+    // reference decodes) end rows.
+    let mut out = String::from("index,step,angle_rad,range_mm\r\n");
     for scan in entries.iter().filter_map(|e| e.scan.as_ref()) {
         for (i, range) in scan.ranges_mm.iter().enumerate() {
-            let _ = writeln!(out, "{i},{},{:.6},{range}", scan.step(i), scan.angle_rad(i));
+            let _ = write!(
+                out,
+                "{i},{},{:.6},{range}\r\n",
+                scan.step(i),
+                scan.angle_rad(i)
+            );
         }
     }
     out
