@@ -12,6 +12,8 @@
 //! their last scan, time adjust mode (TM0) turns it off and refuses
 //! measuring, a repeated BM answers 02, `SCIP2.0` answers 0E (already in
 //! SCIP 2.0), undefined commands 0E. Left out: SCIP 1.1, SS/CR/HS/DB.
+//! Added, off by default: `%ST`, for `hokuyolx`
+//! ([`UrgEmulator::set_answer_state_command`]).
 
 use super::codec::{self, LF};
 use super::scan::{AFRT, AMAX, AMIN, ARES, DMAX_MM, DMIN_MM, ScanRequest};
@@ -77,6 +79,7 @@ pub struct UrgEmulator {
     last_scan_timer_ms: u32,
     stream: Option<Stream>,
     bad_status: Option<[u8; 2]>,
+    answer_state: bool,
 }
 
 impl Default for UrgEmulator {
@@ -101,6 +104,7 @@ impl UrgEmulator {
             last_scan_timer_ms: 0,
             stream: None,
             bad_status: None,
+            answer_state: false,
         }
     }
 
@@ -108,6 +112,14 @@ impl UrgEmulator {
     /// (e.g. `*b"50"`, hardware trouble) with no data, until `None`.
     pub fn set_bad_status(&mut self, status: Option<[u8; 2]>) {
         self.bad_status = status;
+    }
+
+    /// Also answer `%ST` (sensor state), which the URG-04LX does not know
+    /// (it answers 0E) but the UST series does, and which the Python
+    /// client `hokuyolx` sends before TM0 and BM: "000" standby, "002"
+    /// time adjust, "003" laser on, "004" streaming.
+    pub fn set_answer_state_command(&mut self, on: bool) {
+        self.answer_state = on;
     }
 
     pub fn laser_on(&self) -> bool {
@@ -247,6 +259,19 @@ impl UrgEmulator {
                 reply_status(out, line, *b"00");
             }
             b"TM" => self.time_command(params, line, now_ms, out),
+            b"%S" if params == b"T" && self.answer_state => {
+                let state: &[u8] = match () {
+                    _ if self.time_adjust => b"002",
+                    _ if self.stream.is_some() => b"004",
+                    _ if self.laser_on => b"003",
+                    _ => b"000",
+                };
+                out.extend_from_slice(line);
+                out.push(LF);
+                codec::push_line(out, b"00");
+                codec::push_line(out, state);
+                out.push(LF);
+            }
             b"GD" | b"GS" => self.single_scan(body, line, out),
             b"MD" | b"MS" => self.start_stream(body, line, string, out),
             _ => reply_status(out, line, *b"0E"),
@@ -540,6 +565,43 @@ mod tests {
             "{}",
             String::from_utf8_lossy(&out)
         );
+    }
+
+    #[test]
+    fn st_is_undefined_unless_asked_for_as_hokuyolx_needs_it() {
+        let mut emu = UrgEmulator::default();
+        assert_eq!(talk(&mut emu, b"%ST\n"), b"%ST\n0Ee\n\n");
+        emu.set_answer_state_command(true);
+        let out = talk(&mut emu, b"%ST\n");
+        let r = parse_response(&out).unwrap();
+        assert_eq!(r.lines[0].data().unwrap(), b"000");
+        talk(&mut emu, b"BM\n");
+        let out = talk(&mut emu, b"%ST\n");
+        assert_eq!(
+            parse_response(&out).unwrap().lines[0].data().unwrap(),
+            b"003"
+        );
+    }
+
+    #[test]
+    fn random_bytes_get_replies_that_parse_never_a_panic() {
+        let mut emu = UrgEmulator::default();
+        let mut x = 12345u32;
+        let mut out = Vec::new();
+        for round in 0..2000 {
+            x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            // Printable noise and command letters: the sensor echoes what
+            // it got, so only printable commands make parseable replies.
+            let noise = 0x20 + ((x >> 16) % 95) as u8;
+            let b = [noise, b"GDMSBQTV0123\n;"[(x >> 8) as usize % 14]];
+            emu.feed(&b, round, &mut out);
+            emu.on_scan(&scene(), round, &mut out);
+        }
+        let mut pos = 0;
+        while pos < out.len() {
+            let r = parse_response(&out[pos..]).unwrap();
+            pos += r.len;
+        }
     }
 
     #[test]

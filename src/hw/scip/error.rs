@@ -127,3 +127,55 @@ pub fn status_meaning(command: &str, code: &str) -> &'static str {
         _ => "not a status the URG-04LX documents",
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statuses_read_as_the_spec_documents_them() {
+        assert_eq!(
+            status_meaning("GD0044072501", "10"),
+            "the laser is off (send BM first)"
+        );
+        assert_eq!(
+            status_meaning("MD0044072501000", "99"),
+            "ok, scan data follows"
+        );
+        assert_eq!(
+            status_meaning("MD0044072501000", "55"),
+            "hardware trouble (laser, motor)"
+        );
+        assert_eq!(status_meaning("XX", "0E"), "undefined command");
+        assert_eq!(
+            status_meaning("TM1", "04"),
+            "time requested outside time adjust mode (send TM0 first)"
+        );
+        let e = ScipError::Status {
+            command: "GD0044072501".into(),
+            code: "01".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "`GD0044072501` answered status 01: the starting step is not a number"
+        );
+    }
+
+    #[test]
+    fn shifted_moves_line_and_offset() {
+        let e = ScipError::Truncated {
+            line: 2,
+            offset: 10,
+            what: "x",
+        }
+        .shifted(100, 7);
+        assert_eq!(
+            e,
+            ScipError::Truncated {
+                line: 9,
+                offset: 110,
+                what: "x"
+            }
+        );
+    }
+}
