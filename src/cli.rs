@@ -100,6 +100,9 @@ enum Command {
         /// Stop after this many seconds.
         #[arg(long, value_name = "SECONDS")]
         duration: Option<f64>,
+        /// Write every scan the simulator made to FILE (JSON lines).
+        #[arg(long, value_name = "FILE")]
+        scan_log: Option<PathBuf>,
     },
     /// Measure how fast the simulator runs missions: simulated seconds per
     /// wall second, with the camera off (as `exec` runs today) and on (every
@@ -567,7 +570,9 @@ pub fn main() -> ExitCode {
             seed,
             board_version,
             duration,
+            scan_log,
         } => crate::cmd::sim_device::run(crate::cmd::sim_device::SimDeviceArgs {
+            scan_log,
             world,
             robot,
             dir,

@@ -329,3 +329,92 @@ fn a_board_of_another_protocol_version_is_refused() {
         r.stderr
     );
 }
+
+/// A SCIP 2.0 client nobody here wrote (hokuyolx, PyPI; scripts/setup puts
+/// it in .pydeps/) reads the emulated URG-04LX over TCP: its identity, its
+/// time, and GD and MD scans equal to the simulator's.
+#[test]
+fn hokuyolx_reads_the_emulated_urg_04lx_over_tcp() {
+    let _g = serial();
+    let log = std::env::temp_dir().join(format!("rover-hw-scans-{}.jsonl", std::process::id()));
+    let log_arg = log.display().to_string();
+    let dev = Device::start("hokuyolx", &["--tcp", "0", "--scan-log", &log_arg]);
+    let port = dev
+        .lidar_tcp
+        .as_deref()
+        .and_then(|a| a.rsplit(':').next())
+        .expect("a TCP port")
+        .to_string();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = Command::new("python3")
+        .arg("scripts/hokuyolx_client.py")
+        .arg(&port)
+        .env("PYTHONPATH", format!("{root}/.pydeps"))
+        .current_dir(root)
+        .output()
+        .expect("python3");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "hokuyolx failed (is .pydeps/ there? run scripts/setup):\n{stderr}"
+    );
+    let got: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let p = &got["parameters"];
+    assert_eq!(
+        (&p["ARES"], &p["AMIN"], &p["AMAX"], &p["AFRT"]),
+        (
+            &serde_json::json!(1024),
+            &serde_json::json!(44),
+            &serde_json::json!(725),
+            &serde_json::json!(384)
+        ),
+        "{p}"
+    );
+    assert!(
+        got["version"]["PROD"]
+            .as_str()
+            .unwrap()
+            .contains("URG-04LX")
+    );
+    assert_eq!(got["version"]["PROT"], "SCIP 2.0");
+    assert_eq!(got["state"]["LASR"], "ON");
+    // The simulator's scans, by the device's clock.
+    let scans: Vec<(i64, Vec<i64>)> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let r = v["ranges_mm"].as_array().unwrap();
+            (
+                v["t_ms"].as_i64().unwrap(),
+                r.iter().map(|x| x.as_i64().unwrap()).collect(),
+            )
+        })
+        .collect();
+    let _ = std::fs::remove_file(&log);
+    let mut offsets = Vec::new();
+    let mut check = |what: &str, s: &serde_json::Value| {
+        let ranges: Vec<i64> = s["ranges_mm"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
+        assert_eq!(ranges.len(), 682, "{what}");
+        let (t_ms, _) = scans
+            .iter()
+            .find(|(_, r)| *r == ranges)
+            .unwrap_or_else(|| panic!("{what}: no simulated scan has these ranges"));
+        offsets.push(t_ms - s["timestamp_ms"].as_i64().unwrap());
+    };
+    check("GD", &got["gd"]);
+    let md = got["md"].as_array().unwrap();
+    assert_eq!(md.len(), 3);
+    for (i, s) in md.iter().enumerate() {
+        assert_eq!(s["pending"], 2 - i as i64);
+        check("MD", s);
+    }
+    // One clock: the sensor's timestamps are the simulator's, less the
+    // moment the session's sensor came up.
+    assert!(offsets.iter().all(|&o| o == offsets[0]), "{offsets:?}");
+}

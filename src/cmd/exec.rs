@@ -157,7 +157,9 @@ fn hardware(
 ) -> Result<crate::hw::robot::SerialRobot, Outcome> {
     use crate::hw::port::parse_address;
     if args.sim.is_some() || args.seed.is_some() {
-        return Err(usage("--sim and --seed are for the simulator, not with --robot"));
+        return Err(usage(
+            "--sim and --seed are for the simulator, not with --robot",
+        ));
     }
     let Some(path) = board.strip_prefix("serial:") else {
         return Err(usage(format!(
@@ -209,13 +211,8 @@ fn hardware(
             step.1
         )));
     }
-    crate::hw::robot::SerialRobot::open(
-        &board,
-        &lidar,
-        camera,
-        checked.robot.camera.frame_rate_hz,
-    )
-    .map_err(usage)
+    crate::hw::robot::SerialRobot::open(&board, &lidar, camera, checked.robot.camera.frame_rate_hz)
+        .map_err(usage)
 }
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's

@@ -44,8 +44,11 @@ pub struct SimDeviceArgs {
     pub camera_tcp: Option<u16>,
     pub seed: Option<u64>,
     pub board_version: Option<u8>,
-    /// Stop after this much time (tests); default: until `quit` or EOF.
+    /// Stop after this much time (tests); default: until `quit`.
     pub duration_s: Option<f64>,
+    /// Write every scan the simulator made here, one JSON line each:
+    /// `{"t_ms": …, "ranges_mm": […]}` (steps 44..=725).
+    pub scan_log: Option<PathBuf>,
 }
 
 fn say(t_s: f64, message: impl std::fmt::Display) {
@@ -158,7 +161,10 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
     };
     for s in [&mut board_socket, &mut lidar_socket] {
         if let Err(e) = s.plug(0.0) {
-            eprintln!("error: cannot open a pseudo-terminal for the {}: {e}", s.label);
+            eprintln!(
+                "error: cannot open a pseudo-terminal for the {}: {e}",
+                s.label
+            );
             return Outcome::IoError;
         }
     }
@@ -192,6 +198,16 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
     board.faults.version = args.board_version;
     let mut urg = UrgEmulator::new(0);
     let mut sessions: Vec<TcpSession> = Vec::new();
+    let mut scan_log = match &args.scan_log {
+        None => None,
+        Some(p) => match std::fs::File::create(p) {
+            Ok(f) => Some(std::io::LineWriter::new(f)),
+            Err(e) => {
+                eprintln!("error: {}: {e}", p.display());
+                return Outcome::IoError;
+            }
+        },
+    };
     let commands = stdin_lines();
     say(0.0, "ready");
 
@@ -293,7 +309,12 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                     }
                     Some(baud) => {
                         if !wrong_baud_said {
-                            say(t, format_args!("board: the host talks at {baud} baud, the board at {BOARD_BAUD}: its bytes are noise"));
+                            say(
+                                t,
+                                format_args!(
+                                    "board: the host talks at {baud} baud, the board at {BOARD_BAUD}: its bytes are noise"
+                                ),
+                            );
                             wrong_baud_said = true;
                         }
                     }
@@ -317,9 +338,12 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                 let _ = stream.set_nonblocking(true);
                 let _ = stream.set_nodelay(true);
                 say(t, format_args!("lidar tcp: {peer} connected"));
+                let mut urg = UrgEmulator::new(now_ms as u32);
+                // Hokuyo's Ethernet models answer `%ST` (hokuyolx asks it).
+                urg.set_answer_state_command(true);
                 sessions.push(TcpSession {
                     stream,
-                    urg: UrgEmulator::new(now_ms as u32),
+                    urg,
                     peer: peer.to_string(),
                 });
             }
@@ -330,6 +354,13 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                 .map(|&r| (f64::from(r) * 1000.0).round() as u32)
                 .collect::<Vec<u32>>()
         });
+        if let (Some(log), Some(mm)) = (&mut scan_log, &scan_mm) {
+            let _ = writeln!(
+                log,
+                "{}",
+                serde_json::json!({ "t_ms": now_ms, "ranges_mm": mm })
+            );
+        }
         if let Some(pty) = &mut lidar_socket.pty {
             input.clear();
             let _ = pty.read_available(&mut input);
@@ -383,7 +414,9 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
             for _ in 0..asked {
                 out.clear();
                 let frame = sim.take_frame();
-                let age_s = frame.as_ref().map_or(0.0, |f| (sim.now_s() - f.stamp_s).max(0.0));
+                let age_s = frame
+                    .as_ref()
+                    .map_or(0.0, |f| (sim.now_s() - f.stamp_s).max(0.0));
                 crate::hw::camera::encode_frame(frame.as_ref(), age_s, &mut out);
                 if write_blocking(c, &out).is_err() {
                     return false;

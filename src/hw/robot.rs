@@ -17,9 +17,7 @@ use super::camera::{CameraFeed, SimCameraLink};
 use super::port::{self, Address, Link};
 use super::scip::driver::{LinkStats, Urg, UrgError, UrgInfo};
 use super::scip::transport::Transport;
-use crate::robot::{
-    BleAdvert, BlePoll, CameraFrame, EncoderTicks, Health, LaserScan, Robot,
-};
+use crate::robot::{BleAdvert, BlePoll, CameraFrame, EncoderTicks, Health, LaserScan, Robot};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
@@ -217,10 +215,7 @@ impl SerialRobot {
             self.bumpers = s.bumpers;
         }
         if board.silent_for() > BOARD_SILENCE {
-            let why = format!(
-                "no reply for {:.1} s",
-                board.silent_for().as_secs_f64()
-            );
+            let why = format!("no reply for {:.1} s", board.silent_for().as_secs_f64());
             // Silent but connected: keep the port, keep asking.
             if self.board_down_since.is_none() {
                 self.board_down_since = Some(Instant::now());
@@ -433,9 +428,9 @@ impl Robot for SerialRobot {
             scan_rate_hz: if t > 0.0 { s.scans as f64 / t } else { 0.0 },
             ..self.lidar.clone()
         };
-        let camera = self.camera.as_ref().map(|c| {
-            serde_json::json!({ "address": c.name, "frames": c.frames(), "error": c.error() })
-        });
+        let camera = self.camera.as_ref().map(
+            |c| serde_json::json!({ "address": c.name, "frames": c.frames(), "error": c.error() }),
+        );
         Some(serde_json::json!({ "board": board, "lidar": lidar, "camera": camera }))
     }
 }

@@ -26,9 +26,7 @@ pub enum BoardError {
         address: String,
         source: std::io::Error,
     },
-    #[error(
-        "{address}: no rover board answered within {secs:.1} s{noise}"
-    )]
+    #[error("{address}: no rover board answered within {secs:.1} s{noise}")]
     NoAnswer {
         address: String,
         secs: f64,

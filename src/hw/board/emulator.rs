@@ -28,7 +28,9 @@ pub struct BoardFaults {
 #[derive(Debug, Clone, PartialEq)]
 pub enum BoardEvent {
     /// The watchdog stopped the motors this long after the last valid frame.
-    WatchdogStop { silent_ms: u64 },
+    WatchdogStop {
+        silent_ms: u64,
+    },
     BumperStop,
 }
 
