@@ -103,6 +103,9 @@ enum Command {
         /// Write every scan the simulator made to FILE (JSON lines).
         #[arg(long, value_name = "FILE")]
         scan_log: Option<PathBuf>,
+        /// Write the robot's true pose to FILE at 10 Hz (JSON lines).
+        #[arg(long, value_name = "FILE")]
+        truth_log: Option<PathBuf>,
     },
     /// Measure how fast the simulator runs missions: simulated seconds per
     /// wall second, with the camera off (as `exec` runs today) and on (every
@@ -210,6 +213,20 @@ enum LidarCommand {
         /// Print `index,step,angle_rad,range_mm` rows (index within each scan).
         #[arg(long)]
         csv: bool,
+    },
+    /// Read a URG-04LX: its identity, then scans (MD, 3-character).
+    Scan {
+        /// A serial port (`/dev/ttyACM0`), or HOST:PORT with --tcp.
+        port: String,
+        /// An Ethernet model (or `rover sim-device --tcp`).
+        #[arg(long)]
+        tcp: bool,
+        /// How many scans.
+        #[arg(long, default_value_t = 1)]
+        count: u32,
+        /// Draw the last scan, top-down, to OUT.
+        #[arg(long, value_name = "OUT")]
+        png: Option<PathBuf>,
     },
 }
 
@@ -387,6 +404,15 @@ pub fn main() -> ExitCode {
         Command::Lidar {
             command: LidarCommand::Decode { file, csv },
         } => crate::cmd::lidar::decode(&file, csv),
+        Command::Lidar {
+            command:
+                LidarCommand::Scan {
+                    port,
+                    tcp,
+                    count,
+                    png,
+                },
+        } => crate::cmd::lidar::scan_cmd(&port, tcp, count, png.as_deref()),
         Command::Vision {
             command: VisionCommand::Segment { image, png, robot },
         } => crate::cmd::vision::segment_cmd(&image, &png, robot.as_deref()),
@@ -571,8 +597,10 @@ pub fn main() -> ExitCode {
             board_version,
             duration,
             scan_log,
+            truth_log,
         } => crate::cmd::sim_device::run(crate::cmd::sim_device::SimDeviceArgs {
             scan_log,
+            truth_log,
             world,
             robot,
             dir,

@@ -418,3 +418,99 @@ fn hokuyolx_reads_the_emulated_urg_04lx_over_tcp() {
     // moment the session's sensor came up.
     assert!(offsets.iter().all(|&o| o == offsets[0]), "{offsets:?}");
 }
+
+#[test]
+fn lidar_scan_reads_the_emulated_urg_and_refuses_a_board() {
+    let _g = serial();
+    let dev = Device::start("scan", &[]);
+    let png = dev.dir.join("scan.png");
+    let r = rover(&[
+        "lidar",
+        "scan",
+        &dev.port("lidar"),
+        "--count",
+        "3",
+        "--png",
+        &png.display().to_string(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("URG-04LX"), "{}", r.stdout);
+    assert!(r.stdout.contains("steps 44..725 of 1024"), "{}", r.stdout);
+    assert!(r.stdout.contains("scan 3: "), "{}", r.stdout);
+    assert!(r.stdout.contains("0 checksum errors"), "{}", r.stdout);
+    let img = image::open(&png).expect("a PNG");
+    assert_eq!((img.width(), img.height()), (600, 600));
+    // The board's port answers no SCIP: a clear error, exit 2.
+    let r = rover(&["lidar", "scan", &dev.port("board")]);
+    assert_eq!(r.code, 2, "{}", r.stdout);
+    assert!(r.stderr.contains("VV") || r.stderr.contains("QT"), "{}", r.stderr);
+}
+
+fn step_statuses(r: &serde_json::Value) -> Vec<(i64, String)> {
+    r["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s["line"].as_i64().unwrap(), s["status"].to_string()))
+        .collect()
+}
+
+/// The fixed route through the drivers in the loop, with bad bytes, a bad
+/// lidar status and the lidar's cable pulled on the way: the same outcome,
+/// step for step, as in-process, and the report counts every fault.
+#[test]
+fn the_route_through_the_serial_drivers_ends_as_in_process_despite_faults() {
+    let _g = serial();
+    let in_process_dir = std::env::temp_dir().join(format!("rover-hw-inproc-{}", std::process::id()));
+    let r = rover(&[
+        "exec",
+        "missions/route.mis",
+        "--out",
+        &in_process_dir.join("runs").display().to_string(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stdout);
+    let in_process = report(&in_process_dir);
+    let _ = std::fs::remove_dir_all(&in_process_dir);
+
+    let mut dev = Device::start("route", &["--camera-tcp", "0"]);
+    let exec = dev.exec("missions/route.mis").spawn().unwrap();
+    let at = |s: f64| std::thread::sleep(Duration::from_secs_f64(s));
+    at(8.0);
+    dev.say("garbage board 300");
+    dev.say("corrupt board 3");
+    at(2.0);
+    dev.say("garbage lidar 200");
+    at(2.0);
+    dev.say("bad-status lidar 0A");
+    at(0.35);
+    dev.say("bad-status lidar off");
+    at(5.0);
+    dev.say("unplug lidar 1");
+    let out = exec.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{}", dev.log().join("\n"));
+    let hil = report(&dev.dir);
+    assert_eq!(hil["outcome"], in_process["outcome"], "{stdout}");
+    assert_eq!(step_statuses(&hil), step_statuses(&in_process), "{stdout}");
+    assert_eq!(hil["collisions"], 0, "{stdout}");
+    let xte = hil["max_cross_track_error_m"].as_f64().unwrap();
+    assert!(xte < 0.2, "max cross-track error {xte} m");
+    let board = &hil["links"]["board"];
+    let lidar = &hil["links"]["lidar"];
+    let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+    assert!(n(&board["crc_errors"]) >= 3, "{board}");
+    assert!(n(&board["garbage_bytes"]) + n(&board["crc_errors"]) > 3, "{board}");
+    assert!(n(&board["replies"]) > 4000, "{board}");
+    assert!(
+        n(&lidar["checksum_errors"]) + n(&lidar["garbage_bytes"]) > 0,
+        "{lidar}"
+    );
+    assert!(n(&lidar["outages"]) >= 1, "{lidar}");
+    assert!(n(&lidar["reconnects"]) >= 1, "{lidar}");
+    let rate = lidar["scan_rate_hz"].as_f64().unwrap();
+    assert!(rate > 8.0, "{lidar}");
+    // The pulled cable is in the log: held still, then resumed.
+    let log = hil["log"].to_string();
+    assert!(log.contains("holding still"), "{log}");
+    assert!(log.contains("resumed"), "{log}");
+}

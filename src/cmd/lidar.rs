@@ -152,3 +152,127 @@ fn summary(path: &Path, entries: &[Entry]) -> String {
     }
     out
 }
+
+/// `rover lidar scan PORT [--count N] [--png OUT]`: for technicians, a
+/// URG-04LX's identity and a few scans, through the driver `exec` uses.
+/// `PORT` is a serial port, or `HOST:PORT` with `tcp`.
+pub fn scan_cmd(port: &str, tcp: bool, count: u32, png: Option<&Path>) -> Outcome {
+    let address = match crate::hw::port::parse_address(port, tcp, 19_200) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::IoError;
+        }
+    };
+    let (mut urg, info) = match crate::hw::robot::start_lidar(&address) {
+        Ok(u) => u,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::IoError;
+        }
+    };
+    println!(
+        "{} {} (serial {}, firmware {}), {}: steps {}..{} of {}, front {}, {}..{} mm",
+        info.vendor,
+        info.product,
+        info.serial,
+        info.firmware,
+        info.protocol,
+        info.amin,
+        info.amax,
+        info.ares,
+        info.afrt,
+        info.dmin_mm,
+        info.dmax_mm
+    );
+    let mut last = None;
+    for i in 0..count.max(1) {
+        match urg.next_scan() {
+            Ok(s) => {
+                let valid: Vec<(usize, u32)> = s
+                    .ranges_mm
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &r)| r >= scan::DMIN_MM)
+                    .map(|(j, &r)| (j, r))
+                    .collect();
+                let nearest = valid.iter().min_by_key(|&&(_, r)| r);
+                let near = nearest.map_or(String::from("no return"), |&(j, r)| {
+                    format!(
+                        "nearest {:.3} m at {:+.1}°",
+                        f64::from(r) / 1000.0,
+                        s.angle_rad(j).to_degrees()
+                    )
+                });
+                println!(
+                    "scan {}: t {} ms, {} of {} beams returned, {near}",
+                    i + 1,
+                    s.timestamp_ms,
+                    valid.len(),
+                    s.ranges_mm.len()
+                );
+                last = Some(s);
+            }
+            Err(e) => {
+                eprintln!("error: {address}: {e}");
+                return Outcome::IoError;
+            }
+        }
+    }
+    let stats = urg.stats();
+    println!(
+        "link: {} scans, {} checksum errors, {} bad statuses, {} timeouts, {} garbage bytes",
+        stats.scans, stats.checksum_errors, stats.bad_status, stats.timeouts, stats.garbage_bytes
+    );
+    let _ = urg.stop();
+    let _ = urg.laser_off();
+    if let (Some(out), Some(s)) = (png, last) {
+        let bytes = scan_png(&s);
+        if let Err(e) = crate::files::write_atomically(out, &bytes) {
+            eprintln!("error: {}: {e}", out.display());
+            return Outcome::IoError;
+        }
+        println!("wrote {}", out.display());
+    }
+    Outcome::Ok
+}
+
+/// A top-down picture of one scan: the sensor at the centre looking up,
+/// 1 m rings, returns as dots; 4.5 m to each edge.
+fn scan_png(s: &UrgScan) -> Vec<u8> {
+    const SIZE: u32 = 600;
+    const RANGE_M: f64 = 4.5;
+    let mut img = image::RgbImage::from_pixel(SIZE, SIZE, image::Rgb([255, 255, 255]));
+    let c = f64::from(SIZE) / 2.0;
+    let px_per_m = c / RANGE_M;
+    let mut put = |x: f64, y: f64, colour: [u8; 3]| {
+        let (u, v) = (c - y * px_per_m, c - x * px_per_m);
+        if u >= 0.0 && v >= 0.0 && u < f64::from(SIZE) && v < f64::from(SIZE) {
+            img.put_pixel(u as u32, v as u32, image::Rgb(colour));
+        }
+    };
+    for ring in 1..=4 {
+        for k in 0..720 {
+            let a = f64::from(k) * std::f64::consts::TAU / 720.0;
+            let r = f64::from(ring);
+            put(r * a.cos(), r * a.sin(), [210, 210, 210]);
+        }
+    }
+    for (j, &r) in s.ranges_mm.iter().enumerate() {
+        if r < scan::DMIN_MM {
+            continue;
+        }
+        let (r_m, a) = (f64::from(r) / 1000.0, s.angle_rad(j));
+        for (dx, dy) in [(0.0, 0.0), (0.01, 0.0), (0.0, 0.01), (0.01, 0.01)] {
+            put(r_m * a.cos() + dx, r_m * a.sin() + dy, [200, 30, 30]);
+        }
+    }
+    for d in -3..=3 {
+        put(f64::from(d) * 0.01, 0.0, [0, 0, 0]);
+        put(0.0, f64::from(d) * 0.01, [0, 0, 0]);
+    }
+    let mut out = Vec::new();
+    let _ = image::DynamicImage::ImageRgb8(img)
+        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png);
+    out
+}

@@ -49,6 +49,9 @@ pub struct SimDeviceArgs {
     /// Write every scan the simulator made here, one JSON line each:
     /// `{"t_ms": …, "ranges_mm": […]}` (steps 44..=725).
     pub scan_log: Option<PathBuf>,
+    /// Write the robot's true pose here at 10 Hz (JSON lines), to score a
+    /// run through the drivers, which cannot know it.
+    pub truth_log: Option<PathBuf>,
 }
 
 fn say(t_s: f64, message: impl std::fmt::Display) {
@@ -208,6 +211,17 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
             }
         },
     };
+    let mut truth_log = match &args.truth_log {
+        None => None,
+        Some(p) => match std::fs::File::create(p) {
+            Ok(f) => Some(std::io::LineWriter::new(f)),
+            Err(e) => {
+                eprintln!("error: {}: {e}", p.display());
+                return Outcome::IoError;
+            }
+        },
+    };
+    let mut next_truth_s = 0.0;
     let commands = stdin_lines();
     say(0.0, "ready");
 
@@ -348,12 +362,26 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                 });
             }
         }
-        let scan_mm = sim.take_scan().map(|s| {
+        // Stamped when the simulator took it, not when this loop got to it.
+        let scan = sim.take_scan();
+        let scan_ms = scan.as_ref().map_or(now_ms, |s| (s.stamp_s * 1000.0) as u64) as u32;
+        let scan_mm = scan.map(|s| {
             s.ranges_m
                 .iter()
                 .map(|&r| (f64::from(r) * 1000.0).round() as u32)
                 .collect::<Vec<u32>>()
         });
+        if let Some(log) = &mut truth_log
+            && t >= next_truth_s
+            && let Some(p) = sim.true_pose()
+        {
+            next_truth_s = t + 0.1;
+            let _ = writeln!(
+                log,
+                "{}",
+                serde_json::json!({ "t": t, "x_m": p.x_m, "y_m": p.y_m, "theta_rad": p.theta_rad, "collisions": sim.collisions() })
+            );
+        }
         if let (Some(log), Some(mm)) = (&mut scan_log, &scan_mm) {
             let _ = writeln!(
                 log,
@@ -369,7 +397,7 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                 urg.feed(&input, now_ms as u32, &mut out);
             }
             if let Some(mm) = &scan_mm {
-                urg.on_scan(mm, now_ms as u32, &mut out);
+                urg.on_scan(mm, scan_ms, &mut out);
             }
             if !out.is_empty() {
                 let _ = pty.write(&out);
@@ -390,7 +418,7 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
                 }
             }
             if let Some(mm) = &scan_mm {
-                s.urg.on_scan(mm, now_ms as u32, &mut out);
+                s.urg.on_scan(mm, scan_ms, &mut out);
             }
             write_blocking(&mut s.stream, &out).is_ok()
         });

@@ -151,11 +151,66 @@ pub struct Navigation {
     pub sensors: super::looking::SensorBook,
     /// The camera's obstacle layer.
     pub floor: super::floor::FloorCamera,
+    /// The estimate at each control period of the last second: a scan or
+    /// a frame is placed where the robot was when it was taken (on
+    /// hardware it arrives tens of ms later, while the robot turns on).
+    pub pose_history: std::collections::VecDeque<(f64, Pose2)>,
 }
+
+/// How much pose history [`Navigation::pose_at`] keeps.
+const POSE_HISTORY_S: f64 = 1.0;
 
 impl Navigation {
     pub fn pose(&self) -> Pose2 {
         self.odometry.pose()
+    }
+
+    /// The estimate at time `t_s`, interpolated between control periods;
+    /// the newest one for a time after it, the oldest kept for one before.
+    pub fn pose_at(&self, t_s: f64) -> Pose2 {
+        let h = &self.pose_history;
+        let Some(&(t_last, _)) = h.back() else {
+            return self.pose();
+        };
+        if t_s >= t_last {
+            return self.pose();
+        }
+        let i = h.partition_point(|&(t, _)| t <= t_s);
+        if i == 0 {
+            return h[0].1;
+        }
+        let ((t0, a), (t1, b)) = (h[i - 1], h[i]);
+        let f = if t1 > t0 { (t_s - t0) / (t1 - t0) } else { 1.0 };
+        let dtheta = crate::slam::se2::wrap(b.theta_rad - a.theta_rad);
+        Pose2 {
+            x_m: a.x_m + f * (b.x_m - a.x_m),
+            y_m: a.y_m + f * (b.y_m - a.y_m),
+            theta_rad: crate::slam::se2::wrap(a.theta_rad + f * dtheta),
+        }
+    }
+
+    /// `then`, the estimate at some past time, is really `corrected`: move
+    /// the present estimate, and the history, by the same correction.
+    pub fn correct_since(&mut self, then: Pose2, corrected: Pose2) {
+        use crate::slam::se2::{compose, relative};
+        let shift = |p: Pose2| compose(corrected, relative(then, p));
+        let now = shift(self.pose());
+        self.odometry.reset_to(now);
+        for (_, p) in &mut self.pose_history {
+            *p = shift(*p);
+        }
+    }
+
+    fn record_pose(&mut self, t_s: f64) {
+        let p = self.pose();
+        self.pose_history.push_back((t_s, p));
+        while self
+            .pose_history
+            .front()
+            .is_some_and(|&(t, _)| t < t_s - POSE_HISTORY_S)
+        {
+            self.pose_history.pop_front();
+        }
     }
 
     /// A route from the estimate to `to` with the chosen planner.
@@ -312,6 +367,8 @@ impl ExecContext<'_> {
         let ticks = self.link.robot.encoders();
         self.link.interlock.observe(ticks);
         self.nav.odometry.update(ticks, l, r);
+        let t = self.link.robot.now_s();
+        self.nav.record_pose(t);
     }
 
     /// A follower of the chosen kind for `path`, with this robot's settings.

@@ -95,7 +95,7 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
         depth,
         &cam.settings,
     );
-    let pose = ctx.pose();
+    let pose = ctx.nav.pose_at(frame.stamp_s);
     let (s, c) = pose.theta_rad.sin_cos();
     let to_map = |(f, l): (f64, f64)| (pose.x_m + c * f - s * l, pose.y_m + s * f + c * l);
     let rays: Vec<FloorRay> = view

@@ -170,6 +170,7 @@ pub fn run(
             truth_layout: options.truth_layout.clone().map(Rc::new),
             sensors: SensorBook::with_detected(profile, detected_before),
             floor: super::floor::FloorCamera::new(profile),
+            pose_history: Default::default(),
         },
         record: RunRecord {
             run: run_dir,
@@ -247,6 +248,8 @@ pub fn run(
                 }
                 holding = Some(reason);
                 ctx.link.robot.advance(ctx.settings.control_dt_s);
+                // The wheels still roll to a stop: keep counting them.
+                ctx.update_odometry();
                 continue;
             }
             Health::Failed(reason) => {
@@ -303,12 +306,16 @@ pub fn run(
                 ctx.nav.latest_scan = scan;
             }
         } else if let Some(scan) = scan {
-            // Keep dead reckoning on the map: the localizer tracks.
-            let pose = ctx.pose();
-            if let Some(p) = ctx.nav.modules.localizer.track(pose, &scan) {
-                ctx.nav.odometry.reset_to(p);
-            }
-            let p = ctx.pose();
+            // Keep dead reckoning on the map: the localizer tracks, with
+            // the estimate of when the scan was taken.
+            let then = ctx.nav.pose_at(scan.stamp_s);
+            let p = match ctx.nav.modules.localizer.track(then, &scan) {
+                Some(p) => {
+                    ctx.nav.correct_since(then, p);
+                    p
+                }
+                None => then,
+            };
             let mount = profile.lidar.mount_forward_m;
             let sensor = (
                 p.x_m + mount * p.theta_rad.cos(),

@@ -454,12 +454,16 @@ fn lidar_loop(
     };
     let mut backoff = BACKOFF_MIN;
     let mut current = Some(urg);
+    // Our clock minus the sensor's, at the smallest delay seen; a new
+    // connection may be a sensor that restarted its clock.
+    let mut clock_offset: Option<f64> = None;
     while !stop.load(Ordering::SeqCst) {
         let Some(u) = current.as_mut() else {
             std::thread::sleep(backoff);
             match start_lidar(&address) {
                 Ok((u, _)) => {
                     current = Some(u);
+                    clock_offset = None;
                     backoff = BACKOFF_MIN;
                     let _ = tx.send(LidarMsg::Up);
                 }
@@ -469,7 +473,14 @@ fn lidar_loop(
         };
         match u.next_scan() {
             Ok(scan) => {
-                let stamp_s = start.elapsed().as_secs_f64();
+                // The sensor's clock says when it scanned; the smallest
+                // delay seen maps it onto ours, so late delivery (a busy
+                // link, a busy host) does not move the scan in time.
+                let received_s = start.elapsed().as_secs_f64();
+                let sensor_s = f64::from(scan.timestamp_ms) / 1000.0;
+                let offset = clock_offset.get_or_insert(received_s - sensor_s);
+                *offset = offset.min(received_s - sensor_s);
+                let stamp_s = sensor_s + *offset;
                 let stats = add(base, u.stats());
                 if tx
                     .send(LidarMsg::Scan(scan.to_laser_scan(stamp_s), stats))
