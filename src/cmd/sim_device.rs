@@ -364,7 +364,9 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
         }
         // Stamped when the simulator took it, not when this loop got to it.
         let scan = sim.take_scan();
-        let scan_ms = scan.as_ref().map_or(now_ms, |s| (s.stamp_s * 1000.0) as u64) as u32;
+        let scan_ms = scan
+            .as_ref()
+            .map_or(now_ms, |s| (s.stamp_s * 1000.0) as u64) as u32;
         let scan_mm = scan.map(|s| {
             s.ranges_m
                 .iter()

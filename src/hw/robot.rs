@@ -232,18 +232,17 @@ impl SerialRobot {
         if self.board.is_some() || Instant::now() < self.board_retry_at {
             return;
         }
-        let Some(old) = self.parked.take() else {
+        let Some(parked) = self.parked.as_mut() else {
             return;
         };
-        match old.reconnect(&self.board_address, RECONNECT_HELLO) {
-            Ok(b) => {
-                self.board = Some(b);
+        match parked.reconnect(&self.board_address, RECONNECT_HELLO) {
+            Ok(()) => {
+                self.board = self.parked.take();
                 self.board_failure = None;
                 self.board_down_since = None;
                 self.board_backoff = BACKOFF_MIN;
             }
-            Err((_, old)) => {
-                self.parked = Some(old);
+            Err(_) => {
                 self.board_backoff = (self.board_backoff * 2).min(BACKOFF_MAX);
                 self.board_retry_at = Instant::now() + self.board_backoff;
             }
@@ -325,7 +324,7 @@ impl Robot for SerialRobot {
     /// Sends the wheel command, then reads the devices until `dt_s` has
     /// passed on the wall clock since the last period ended.
     fn advance(&mut self, dt_s: f64) -> f64 {
-        if !(dt_s > 0.0) {
+        if dt_s.is_nan() || dt_s <= 0.0 {
             return self.now_s();
         }
         let now = self.now_s();

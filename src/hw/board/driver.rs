@@ -298,32 +298,17 @@ impl Board {
     }
 
     /// Reopens the port after it went away; the counts go on.
-    pub fn reconnect(
-        self,
-        address: &Address,
-        hello_for: Duration,
-    ) -> Result<Board, (BoardError, Board)> {
+    pub fn reconnect(&mut self, address: &Address, hello_for: Duration) -> Result<(), BoardError> {
         let name = address.to_string();
-        let link = match port::open(address) {
-            Ok(l) => l,
-            Err(source) => {
-                return Err((
-                    BoardError::Open {
-                        address: name,
-                        source,
-                    },
-                    self,
-                ));
-            }
-        };
+        let link = port::open(address).map_err(|source| BoardError::Open {
+            address: name.clone(),
+            source,
+        })?;
         let mut stats = self.stats.clone();
         stats.reconnects += 1;
-        match Board::handshake(link, name, stats, hello_for) {
-            Ok(mut b) => {
-                b.ticks = self.ticks;
-                Ok(b)
-            }
-            Err(e) => Err((e, self)),
-        }
+        let ticks = self.ticks;
+        *self = Board::handshake(link, name, stats, hello_for)?;
+        self.ticks = ticks;
+        Ok(())
     }
 }
