@@ -137,6 +137,15 @@ impl Drop for Device {
     }
 }
 
+/// The silence a `board: watchdog stopped the motors, N ms after …` line names.
+fn watchdog_ms(line: &str) -> u64 {
+    line.split(", ")
+        .nth(1)
+        .and_then(|w| w.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"))
+}
+
 fn report(dir: &Path) -> serde_json::Value {
     let runs = dir.join("runs");
     let run = std::fs::read_dir(&runs)
@@ -173,14 +182,11 @@ fn the_board_watchdog_stops_the_motors_200_ms_after_the_last_frame() {
     assert_ne!(s.flags & flags::MOTORS_ON, 0, "{s:?}");
     std::thread::sleep(Duration::from_millis(400));
     let line = dev.wait_for("watchdog stopped the motors", Duration::from_secs(2));
-    let silent_ms: u64 = line
-        .split(", ")
-        .nth(1)
-        .and_then(|w| w.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("{line}"));
-    // 200 ms, plus the emulator's loop (about 1 ms).
-    assert!((200..=210).contains(&silent_ms), "{line}");
+    let silent_ms = watchdog_ms(&line);
+    // 200 ms, plus the emulator's loop: the simulator's 5 ms physics steps,
+    // and more when a busy machine deschedules it (230 ms seen in a full
+    // suite run). The firmware's own timing is tests/firmware.rs's.
+    assert!((200..=250).contains(&silent_ms), "{line}");
     board.request(Request::Heartbeat).unwrap();
     board.poll(Duration::from_millis(100)).unwrap();
     let s = board.state().unwrap();
@@ -203,13 +209,8 @@ fn killing_rover_mid_mission_lets_the_board_stop_the_motors() {
     exec.kill().unwrap();
     let _ = exec.wait();
     let line = dev.wait_for("watchdog stopped the motors", Duration::from_secs(2));
-    let silent_ms: u64 = line
-        .split(", ")
-        .nth(1)
-        .and_then(|w| w.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("{line}"));
-    assert!(silent_ms <= 210, "{line}");
+    let silent_ms = watchdog_ms(&line);
+    assert!(silent_ms <= 250, "{line}");
 }
 
 /// The board goes silent: rover stops and ends the mission with the reason.

@@ -201,25 +201,12 @@ pub fn run(args: SimDeviceArgs) -> Outcome {
     board.faults.version = args.board_version;
     let mut urg = UrgEmulator::new(0);
     let mut sessions: Vec<TcpSession> = Vec::new();
-    let mut scan_log = match &args.scan_log {
-        None => None,
-        Some(p) => match std::fs::File::create(p) {
-            Ok(f) => Some(std::io::LineWriter::new(f)),
-            Err(e) => {
-                eprintln!("error: {}: {e}", p.display());
-                return Outcome::IoError;
-            }
-        },
-    };
-    let mut truth_log = match &args.truth_log {
-        None => None,
-        Some(p) => match std::fs::File::create(p) {
-            Ok(f) => Some(std::io::LineWriter::new(f)),
-            Err(e) => {
-                eprintln!("error: {}: {e}", p.display());
-                return Outcome::IoError;
-            }
-        },
+    let (mut scan_log, mut truth_log) = match (
+        line_log(args.scan_log.as_deref()),
+        line_log(args.truth_log.as_deref()),
+    ) {
+        (Ok(s), Ok(t)) => (s, t),
+        (Err(o), _) | (_, Err(o)) => return o,
     };
     let mut next_truth_s = 0.0;
     let commands = stdin_lines();
@@ -470,6 +457,21 @@ fn write_blocking(stream: &mut TcpStream, mut bytes: &[u8]) -> std::io::Result<(
         }
     }
     Ok(())
+}
+
+/// A JSON-lines log file, if one is asked for.
+fn line_log(
+    path: Option<&std::path::Path>,
+) -> Result<Option<std::io::LineWriter<std::fs::File>>, Outcome> {
+    let Some(p) = path else {
+        return Ok(None);
+    };
+    std::fs::File::create(p)
+        .map(|f| Some(std::io::LineWriter::new(f)))
+        .map_err(|e| {
+            eprintln!("error: {}: {e}", p.display());
+            Outcome::IoError
+        })
 }
 
 /// stdin's lines on a channel; `None` once it closes.

@@ -3,8 +3,9 @@
 //! or TCP) — at wall-clock pace.
 //!
 //! - The board is driven from the control loop itself: each `advance`
-//!   sends the wheel command (or `STOP`) once and reads the replies, so a
-//!   rover that hangs sends nothing and the board's watchdog stops it.
+//!   sends the wheel command (or `STOP`) when it starts and again when it
+//!   ends (for fresh encoder counts), so a rover that hangs sends nothing
+//!   and the board's watchdog stops it.
 //! - The lidar streams (`MD`, 3-character ranges, every scan) on a thread
 //!   of its own, which reconnects with back-off when the link goes.
 //! - [`Robot::health`]: the board silent for `BOARD_SILENCE` fails every
@@ -30,6 +31,8 @@ pub const BOARD_SILENCE: Duration = Duration::from_millis(300);
 pub const LIDAR_HOLD: Duration = Duration::from_secs(5);
 /// No scan for this long and the lidar counts as gone (it scans at 10 Hz).
 pub const LIDAR_STALE: Duration = Duration::from_millis(600);
+/// How long `advance` waits at its end for the board's fresh counts.
+const FRESH_COUNTS_WAIT: Duration = Duration::from_millis(10);
 const BACKOFF_MIN: Duration = Duration::from_millis(100);
 const BACKOFF_MAX: Duration = Duration::from_secs(2);
 /// A reconnecting board gets this long to answer HELLO (the first connect
@@ -347,6 +350,17 @@ impl Robot for SerialRobot {
                 break;
             }
             self.poll_board(Duration::from_secs_f64(left.min(0.005)));
+        }
+        // The odometry this period ends with wants counts of now, not of
+        // its start: ask again (the same command) and wait briefly.
+        let replies = self.board.as_ref().map(|b| b.stats.replies);
+        self.send(request);
+        let asked = Instant::now();
+        while let Some(r) = replies
+            && self.board.as_ref().is_some_and(|b| b.stats.replies == r)
+            && asked.elapsed() < FRESH_COUNTS_WAIT
+        {
+            self.poll_board(Duration::from_millis(1));
         }
         self.now_s()
     }
