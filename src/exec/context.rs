@@ -201,6 +201,13 @@ impl Navigation {
         }
     }
 
+    /// The estimate is `pose` now (a fix from localization or mapping):
+    /// the history moves with it, so scans not yet placed stay consistent.
+    pub fn set_pose(&mut self, pose: Pose2) {
+        let now = self.pose();
+        self.correct_since(now, pose);
+    }
+
     fn record_pose(&mut self, t_s: f64) {
         let p = self.pose();
         self.pose_history.push_back((t_s, p));

@@ -136,7 +136,7 @@ impl MapRoom {
         let moved = relative(self.last_set, ctx.pose());
         self.raw_odom = compose(self.raw_odom, moved);
         let pose = mapper.add_scan(self.raw_odom, &scan);
-        ctx.nav.odometry.reset_to(pose);
+        ctx.nav.set_pose(pose);
         self.last_set = ctx.pose();
     }
 
@@ -394,7 +394,7 @@ impl MapRoom {
         };
         let built = mapper.finish();
         let grid = built.grid;
-        ctx.nav.odometry.reset_to(built.pose);
+        ctx.nav.set_pose(built.pose);
         ctx.nav.mapping = false;
         let agreement = match (&ctx.nav.truth_layout, self.truth_origin) {
             (Some(truth), Some(origin)) => {
@@ -482,7 +482,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         let here = ctx.pose();
         ctx.nav.start_pose = relative(here, ctx.nav.start_pose);
         ctx.nav.frame_in_truth = compose(ctx.nav.frame_in_truth, here);
-        ctx.nav.odometry.reset_to(Pose2::default());
+        ctx.nav.set_pose(Pose2::default());
         self.raw_odom = Pose2::default();
         self.last_set = Pose2::default();
         self.truth_origin = ctx.link.robot.true_pose();

@@ -104,7 +104,7 @@ impl<'a> Action<Ctx<'a>> for Localize {
                 }
                 let p = est.pose;
                 let moved_m = ctx.nav.odometry.distance_m() - self.driven_before_m;
-                ctx.nav.odometry.reset_to(p);
+                ctx.nav.set_pose(p);
                 if self.driven_before_m < 0.1 {
                     ctx.nav.start_pose = p;
                 }
