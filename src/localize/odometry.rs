@@ -85,10 +85,14 @@ impl WheelOdometry {
 /// PID push the wrong way and the odometry count the wrong way (a spin
 /// followed by a creep cost tens of degrees of heading). A wheel is held
 /// at zero until its encoder stops, and only then driven the other way.
+/// "Stopped" is two readings in a row without a count: on hardware a
+/// reading can be a repeat of the last (a board reply lost or late), and a
+/// wheel judged stopped on one would be reversed still turning.
 #[derive(Debug, Clone)]
 pub struct ReversalInterlock {
     direction: (f64, f64),
     moving: (bool, bool),
+    still_readings: (u8, u8),
     last: Option<EncoderTicks>,
 }
 
@@ -97,6 +101,7 @@ impl Default for ReversalInterlock {
         ReversalInterlock {
             direction: (1.0, 1.0),
             moving: (false, false),
+            still_readings: (2, 2),
             last: None,
         }
     }
@@ -106,7 +111,12 @@ impl ReversalInterlock {
     /// Note which wheels counted since the last reading.
     pub fn observe(&mut self, ticks: EncoderTicks) {
         if let Some(last) = self.last.replace(ticks) {
-            self.moving = (ticks.left != last.left, ticks.right != last.right);
+            let still = |n: u8, same: bool| if same { n.saturating_add(1) } else { 0 };
+            self.still_readings = (
+                still(self.still_readings.0, ticks.left == last.left),
+                still(self.still_readings.1, ticks.right == last.right),
+            );
+            self.moving = (self.still_readings.0 < 2, self.still_readings.1 < 2);
         }
     }
 
