@@ -200,6 +200,9 @@ mod tests {
         lock.observe(ticks(7, 9));
         assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "still coasting");
         lock.observe(ticks(7, 9));
+        // One reading without a count may be a repeat (a late board reply).
+        assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "one still reading");
+        lock.observe(ticks(7, 9));
         assert_eq!(lock.command(0.5, 0.5), (0.5, 0.5), "stopped: go");
         lock.observe(ticks(9, 11));
         // The same way round, faster or slower, needs no stop.
