@@ -262,14 +262,6 @@ impl Pty {
         }
         Ok(())
     }
-
-    /// Drops what the client has not read yet (a cable pulled loses it).
-    pub fn flush_unread(&mut self) {
-        // SAFETY: tcflush on an fd this struct owns.
-        unsafe {
-            libc::tcflush(self.slave.as_raw_fd(), libc::TCIOFLUSH);
-        }
-    }
 }
 
 fn baud_of(speed: libc::speed_t) -> Option<u32> {

@@ -109,7 +109,6 @@ pub struct SerialRobot {
     start: Instant,
     board: Option<Board>,
     board_address: Address,
-    board_down_since: Option<Instant>,
     board_retry_at: Instant,
     board_backoff: Duration,
     ticks: [u64; 2],
@@ -154,7 +153,6 @@ impl SerialRobot {
             start,
             board: Some(board_link),
             board_address: board.clone(),
-            board_down_since: None,
             board_retry_at: start,
             board_backoff: BACKOFF_MIN,
             ticks: [0; 2],
@@ -193,9 +191,6 @@ impl SerialRobot {
             // Keep the driver's counts for the report and for reconnecting.
             self.parked = Some(b);
         }
-        if self.board_down_since.is_none() {
-            self.board_down_since = Some(Instant::now());
-        }
         self.board_failure = Some(why);
         self.board_retry_at = Instant::now() + self.board_backoff;
     }
@@ -220,13 +215,9 @@ impl SerialRobot {
         if board.silent_for() > BOARD_SILENCE {
             let why = format!("no reply for {:.1} s", board.silent_for().as_secs_f64());
             // Silent but connected: keep the port, keep asking.
-            if self.board_down_since.is_none() {
-                self.board_down_since = Some(Instant::now());
-            }
             self.board_failure = Some(why);
         } else if self.board_failure.is_some() {
             self.board_failure = None;
-            self.board_down_since = None;
             self.board_backoff = BACKOFF_MIN;
         }
     }
@@ -242,7 +233,6 @@ impl SerialRobot {
             Ok(()) => {
                 self.board = self.parked.take();
                 self.board_failure = None;
-                self.board_down_since = None;
                 self.board_backoff = BACKOFF_MIN;
             }
             Err(_) => {
@@ -503,9 +493,7 @@ fn lidar_loop(
                 }
             }
             // A bad line or a bad status: the stream goes on.
-            Err(UrgError::Scip(e)) => {
-                let _ = e;
-            }
+            Err(UrgError::Scip(_)) => {}
             Err(e) => {
                 let stats = add(base, u.stats());
                 base = stats;

@@ -86,7 +86,6 @@ impl BoardStats {
 
 pub struct Board {
     link: Box<dyn Link>,
-    address: String,
     seq: u8,
     splitter: Splitter,
     outstanding: VecDeque<(u8, Instant)>,
@@ -99,8 +98,6 @@ pub struct Board {
     last_raw: Option<[u32; 2]>,
     pub version: Version,
     pub stats: BoardStats,
-    /// A BAD_VERSION or other ERROR reply the caller should know of.
-    pub last_error: Option<(u8, u8)>,
 }
 
 impl Board {
@@ -142,7 +139,6 @@ impl Board {
                             Reply::Version(version) if version.protocol == PROTOCOL_VERSION => {
                                 return Ok(Board {
                                     link,
-                                    address,
                                     seq: seq.wrapping_add(1),
                                     splitter: Splitter::default(),
                                     outstanding: VecDeque::new(),
@@ -152,7 +148,6 @@ impl Board {
                                     last_raw: None,
                                     version,
                                     stats,
-                                    last_error: None,
                                 });
                             }
                             Reply::Version(v) => {
@@ -195,10 +190,6 @@ impl Board {
             secs: hello_for.as_secs_f64(),
             noise,
         })
-    }
-
-    pub fn name(&self) -> &str {
-        &self.address
     }
 
     /// Sends a request now; its reply is read by [`Board::poll`].
@@ -273,10 +264,7 @@ impl Board {
                 self.stats.board_rx_errors = s.rx_errors;
                 self.state = Some(s);
             }
-            Reply::Error { code, detail } => {
-                self.stats.error_replies += 1;
-                self.last_error = Some((code, detail));
-            }
+            Reply::Error { .. } => self.stats.error_replies += 1,
             Reply::Version(_) => {}
         }
     }

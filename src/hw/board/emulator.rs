@@ -57,10 +57,6 @@ impl BoardEmulator {
         }
     }
 
-    pub fn rx_errors(&self) -> u16 {
-        self.rx_errors
-    }
-
     /// Bytes from the host, at board time `now_ms`; replies go to `out`.
     pub fn feed(&mut self, bytes: &[u8], now_ms: u64, hw: &mut dyn Robot, out: &mut Vec<u8>) {
         if self.faults.silent {
@@ -202,10 +198,6 @@ impl BoardEmulator {
             return Some(BoardEvent::WatchdogStop { silent_ms });
         }
         None
-    }
-
-    pub fn motors_on(&self) -> bool {
-        self.flags & flags::MOTORS_ON != 0
     }
 }
 
