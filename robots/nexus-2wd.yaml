@@ -50,6 +50,9 @@ camera:
   obstacle_range_m: 2.0            # rover's: the camera marks obstacles this near
   obstacle_min_height_m: 0.025     # rover's: a face this high over the floor is an obstacle
   free_floor: { median_px: 5, canny_low: 50, canny_high: 150, open_width_px: 7, erode_px: 3 }   # rover's sizes for the seed's steps
+  # The real D435's depth over V4L2 (`rover exec --depth v4l2:…`): nominal
+  # datasheet values; librealsense's `rs-enumerate-devices -c` gives yours.
+  depth: { width_px: 848, height_px: 480, field_of_view_deg: 87, unit_m: 0.001, colour_from_depth_m: [0.015, 0, 0] }
 control:
   lqr_q_diag: [0.5, 0.5, 1.0]
   lqr_q_diag_sim: [0.3, 0.3, 1.0]

@@ -66,10 +66,16 @@ enum Command {
         /// Ethernet model (or `rover sim-device --tcp`).
         #[arg(long, value_name = "scip:PORT", requires = "robot")]
         lidar: Option<String>,
-        /// The robot's camera: sim-tcp:HOST:PORT (`rover sim-device
-        /// --camera-tcp`). Without one, missions with camera steps are refused.
-        #[arg(long, value_name = "sim-tcp:HOST:PORT", requires = "robot")]
+        /// The robot's camera: v4l2:NODE (a RealSense D435's colour node,
+        /// or a webcam; `rover camera list`), or sim-tcp:HOST:PORT (`rover
+        /// sim-device --camera-tcp`). Without one, missions with camera
+        /// steps are refused.
+        #[arg(long, value_name = "v4l2:NODE", requires = "robot")]
         camera: Option<String>,
+        /// The depth of a v4l2 camera: v4l2:NODE, a D435's Z16 node,
+        /// registered into the colour by the profile's `camera.depth`.
+        #[arg(long, value_name = "v4l2:NODE", requires = "camera")]
+        depth: Option<String>,
     },
     /// Emulate the seed robot's devices, backed by the simulator at
     /// wall-clock pace: the motor board and the URG-04LX on pseudo-terminals
@@ -202,6 +208,36 @@ enum Command {
     Lidar {
         #[command(subcommand)]
         command: LidarCommand,
+    },
+    /// The robot's camera over V4L2 (a RealSense D435's nodes, or a webcam).
+    Camera {
+        #[command(subcommand)]
+        command: CameraCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum CameraCommand {
+    /// The V4L2 nodes (/dev/video*): name, driver, formats and sizes.
+    List {
+        #[arg(long)]
+        json: bool,
+    },
+    /// One frame, as `rover exec --camera v4l2:NODE` takes it.
+    Grab {
+        /// The colour node (`/dev/video4` on a D435, `/dev/video0` on a webcam).
+        node: String,
+        /// A D435's depth node (Z16), registered into the colour.
+        #[arg(long, value_name = "NODE")]
+        depth: Option<String>,
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+        /// The registered depth, a 16-bit PNG in millimetres.
+        #[arg(long, value_name = "OUT")]
+        depth_png: Option<PathBuf>,
+        /// A robot profile (YAML): the camera's sizes and calibration.
+        #[arg(long, value_name = "PROFILE")]
+        robot: Option<PathBuf>,
     },
 }
 
@@ -401,6 +437,25 @@ pub fn main() -> ExitCode {
             command: MapCommand::Info { map, json },
         } => crate::cmd::map_info::run(&map, json),
         Command::Modules { json } => crate::cmd::modules::run(json),
+        Command::Camera {
+            command: CameraCommand::List { json },
+        } => crate::cmd::camera::list(json),
+        Command::Camera {
+            command:
+                CameraCommand::Grab {
+                    node,
+                    depth,
+                    png,
+                    depth_png,
+                    robot,
+                },
+        } => crate::cmd::camera::grab(
+            &node,
+            depth.as_deref(),
+            &png,
+            depth_png.as_deref(),
+            robot.as_deref(),
+        ),
         Command::Lidar {
             command: LidarCommand::Decode { file, csv },
         } => crate::cmd::lidar::decode(&file, csv),
@@ -576,6 +631,7 @@ pub fn main() -> ExitCode {
             robot,
             lidar,
             camera,
+            depth,
         } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
@@ -586,6 +642,7 @@ pub fn main() -> ExitCode {
             robot,
             lidar,
             camera,
+            depth,
         }),
         Command::SimDevice {
             world,

@@ -170,6 +170,40 @@ pub struct CameraProfile {
     pub obstacle_min_height_m: f64,
     /// The seed's free-floor pipeline.
     pub free_floor: crate::vision::free_floor::FreeFloorParams,
+    /// The real camera's depth stream, registered into the colour pixels
+    /// (`rover exec --depth v4l2:…`; the simulator renders depth aligned).
+    pub depth: DepthStreamProfile,
+}
+
+/// A D435's depth stream as the V4L2 path reads it (src/hw/v4l2.rs).
+/// librealsense reads the calibration from the camera; V4L2 cannot, so
+/// these are the datasheet's nominal values: set yours from
+/// `rs-enumerate-devices -c` where librealsense runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DepthStreamProfile {
+    /// Intel's recommended depth resolution for the D435 (D400 tuning guide).
+    pub width_px: u32,
+    pub height_px: u32,
+    /// The D435's depth field of view, 87° × 58° (D400 datasheet).
+    pub field_of_view_deg: f64,
+    /// Z16 units: the D400 default of 1 mm.
+    pub unit_m: f64,
+    /// p_colour = p_depth + this: the colour camera sits about 15 mm left
+    /// of the depth origin (the left imager) on a D435.
+    pub colour_from_depth_m: [f64; 3],
+}
+
+impl Default for DepthStreamProfile {
+    fn default() -> Self {
+        DepthStreamProfile {
+            width_px: 848,
+            height_px: 480,
+            field_of_view_deg: 87.0,
+            unit_m: 0.001,
+            colour_from_depth_m: [0.015, 0.0, 0.0],
+        }
+    }
 }
 
 /// LQR path follower (DESIGN.md §3.2, thesis §5).
@@ -271,6 +305,7 @@ impl Default for CameraProfile {
             obstacle_range_m: 2.0,
             obstacle_min_height_m: 0.025,
             free_floor: Default::default(),
+            depth: Default::default(),
         }
     }
 }
@@ -385,6 +420,18 @@ impl RobotProfile {
             return Err(Diagnostic::file_error(
                 path,
                 "`camera.obstacle_min_height_m` must be a positive number of metres",
+            ));
+        }
+        let d = &c.depth;
+        if d.width_px == 0
+            || d.height_px == 0
+            || !(d.field_of_view_deg > 0.0 && d.field_of_view_deg < 180.0)
+            || !(d.unit_m.is_finite() && d.unit_m > 0.0)
+            || !d.colour_from_depth_m.iter().all(|v| v.is_finite())
+        {
+            return Err(Diagnostic::file_error(
+                path,
+                "`camera.depth` needs a size of at least 1×1 px, a field of view between 0 and 180°, a positive `unit_m` and a finite `colour_from_depth_m`",
             ));
         }
         if let Err(e) = c.free_floor.check() {

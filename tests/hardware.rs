@@ -309,6 +309,44 @@ fn bad_ports_and_wrong_devices_exit_2_with_a_clear_message() {
     ]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("needs the camera"), "{}", r.stderr);
+    // The real camera: a node that is not there, one that is no camera,
+    // and colour alone for a mission that places sensors by depth.
+    let with_camera = |mission: &str, camera: &[&str]| {
+        let (b, l) = (format!("serial:{board}"), format!("scip:{lidar}"));
+        let mut a = vec!["exec", mission, "--robot", &b, "--lidar", &l];
+        a.extend_from_slice(camera);
+        rover(&a)
+    };
+    let r = with_camera("missions/route.mis", &["--camera", "v4l2:/dev/video-none"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("no camera at /dev/video-none"),
+        "{}",
+        r.stderr
+    );
+    let r = with_camera("missions/route.mis", &["--camera", "v4l2:/dev/null"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("/dev/null is not a V4L2 device"),
+        "{}",
+        r.stderr
+    );
+    let r = with_camera("missions/plant.mis", &["--camera", "v4l2:/dev/null"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--depth v4l2:NODE"), "{}", r.stderr);
+    let r = with_camera(
+        "missions/route.mis",
+        &["--camera", "v4l2:/dev/null", "--depth", "/dev/video1"],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("give v4l2:NODE"), "{}", r.stderr);
+    let r = with_camera("missions/route.mis", &["--camera", "realsense"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("v4l2:NODE"), "{}", r.stderr);
+    // For technicians: one frame from a node.
+    let r = rover(&["camera", "grab", "/dev/null", "--png", "/tmp/never.png"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("not a V4L2 device"), "{}", r.stderr);
 }
 
 #[test]
@@ -532,4 +570,110 @@ fn the_route_through_the_serial_drivers_ends_as_in_process_despite_faults() {
     let log = hil["log"].to_string();
     assert!(log.contains("holding still"), "{log}");
     assert!(log.contains("resumed"), "{log}");
+}
+
+/// Ctrl-C through the serial drivers: the robot stops at once (the truth
+/// log stands still), the run is interrupted with a checkpoint, and
+/// `--resume` finishes the route from where it stood, each step once.
+#[test]
+fn ctrl_c_stops_the_robot_and_resume_finishes_the_route() {
+    let _g = serial();
+    let truth = std::env::temp_dir().join(format!(
+        "rover-hw-resume-truth-{}.jsonl",
+        std::process::id()
+    ));
+    let dev = Device::start("resume", &["--truth-log", &truth.display().to_string()]);
+    let exec = dev.exec("missions/route.mis").spawn().unwrap();
+    // Into the third step (the route's `try`), well past the wait.
+    std::thread::sleep(Duration::from_secs(22));
+    // SAFETY: a signal to our own child.
+    assert_eq!(unsafe { libc::kill(exec.id() as i32, libc::SIGINT) }, 0);
+    let interrupted_at = Instant::now();
+    let out = exec.wait_with_output().unwrap();
+    let stopped_in = interrupted_at.elapsed();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(
+        stopped_in < Duration::from_secs(2),
+        "took {stopped_in:?} to stop"
+    );
+    let first = report(&dev.dir);
+    assert_eq!(first["outcome"], "interrupted", "{stdout}");
+    let run_dir = stdout
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("resume with: rover exec --resume "))
+        .unwrap_or_else(|| panic!("no resume line in {stdout}"))
+        .to_string();
+    // Standing: the true pose half a second after the exit and a second later.
+    std::thread::sleep(Duration::from_millis(500));
+    let pose_now = || {
+        let text = std::fs::read_to_string(&truth).unwrap();
+        let last = text.lines().last().unwrap().to_string();
+        let v: serde_json::Value = serde_json::from_str(&last).unwrap();
+        (v["x_m"].as_f64().unwrap(), v["y_m"].as_f64().unwrap())
+    };
+    let a = pose_now();
+    std::thread::sleep(Duration::from_secs(1));
+    let b = pose_now();
+    assert!(
+        (a.0 - b.0).hypot(a.1 - b.1) < 0.005,
+        "moved from {a:?} to {b:?} after Ctrl-C"
+    );
+
+    let mut args = dev.exec_args("missions/route.mis");
+    // `--resume RUN` in place of the mission.
+    args[1] = "--resume".into();
+    args.insert(2, run_dir.clone());
+    let out = Command::new(env!("CARGO_BIN_EXE_rover"))
+        .args(&args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stdout2 = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout2}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let done: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(&run_dir).join("report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(done["outcome"], "succeeded", "{stdout2}");
+    assert!(done["resumed_from"].is_string(), "{done}");
+    // What finished before the interrupt is not run again: done, and no
+    // runs in the resumed run.
+    let statuses = |r: &serde_json::Value| -> Vec<(String, String, u64)> {
+        r["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| !s["id"].as_str().unwrap().contains('.'))
+            .map(|s| {
+                (
+                    s["id"].as_str().unwrap().to_string(),
+                    s["status"].as_str().unwrap().to_string(),
+                    s["runs"].as_u64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let before = statuses(&first);
+    let after = statuses(&done);
+    for ((id, status, runs), (_, status2, runs2)) in before.iter().zip(&after) {
+        if status == "done" {
+            assert_eq!(
+                (status2, runs2),
+                (status, runs),
+                "step {id} ran again: {after:?}"
+            );
+        }
+    }
+    assert!(
+        before.iter().filter(|s| s.1 == "done").count() >= 2,
+        "{before:?}"
+    );
+    assert_eq!(done["collisions"], 0, "{stdout2}");
+    let _ = std::fs::remove_file(&truth);
 }

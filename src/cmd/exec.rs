@@ -25,8 +25,10 @@ pub struct ExecArgs {
     pub robot: Option<String>,
     /// `scip:PORT` or `scip-tcp:HOST:PORT`: the URG-04LX (with `robot`).
     pub lidar: Option<String>,
-    /// `sim-tcp:HOST:PORT`: the simulator's camera (with `robot`).
+    /// `v4l2:NODE` or `sim-tcp:HOST:PORT`: the camera (with `robot`).
     pub camera: Option<String>,
+    /// `v4l2:NODE`: the depth of a `v4l2:` camera.
+    pub depth: Option<String>,
 }
 
 pub(super) fn usage(msg: impl std::fmt::Display) -> Outcome {
@@ -184,32 +186,74 @@ fn hardware(
         ))
     }
     .map_err(usage)?;
-    let camera = match args.camera.as_deref() {
-        None => None,
-        Some(c) => {
-            let Some(p) = c.strip_prefix("sim-tcp:") else {
+    let profile = checked.robot.camera.clone();
+    let mut has_depth = false;
+    let camera: Option<crate::hw::camera::OpenCamera> = match args.camera.as_deref() {
+        None => {
+            if let Some(d) = &args.depth {
                 return Err(usage(format!(
-                    "--camera `{c}`: give sim-tcp:HOST:PORT (`rover sim-device --camera-tcp`); the RealSense D435 driver is not available yet"
+                    "--depth `{d}` comes with --camera v4l2:COLOUR_NODE"
                 )));
-            };
-            let Ok(crate::hw::port::Address::Tcp { host, port }) = parse_address(p, true, 0) else {
-                return Err(usage(format!("--camera `{c}`: give sim-tcp:HOST:PORT")));
-            };
-            Some(
-                crate::hw::camera::SimCameraLink::connect(&host, port)
-                    .map_err(|e| usage(format!("cannot open the camera: {e}")))?,
-            )
+            }
+            None
+        }
+        Some(c) => {
+            if let Some(p) = c.strip_prefix("sim-tcp:") {
+                let Ok(crate::hw::port::Address::Tcp { host, port }) = parse_address(p, true, 0)
+                else {
+                    return Err(usage(format!("--camera `{c}`: give sim-tcp:HOST:PORT")));
+                };
+                if args.depth.is_some() {
+                    return Err(usage(
+                        "--depth is for a V4L2 camera; the simulator's camera sends its depth aligned",
+                    ));
+                }
+                has_depth = true;
+                Some(Box::new(move || {
+                    crate::hw::camera::SimCameraLink::connect(&host, port)
+                        .map(|l| Box::new(l) as Box<dyn crate::hw::camera::FrameSource>)
+                }))
+            } else if let Some(colour) = c.strip_prefix("v4l2:") {
+                let depth = match args.depth.as_deref() {
+                    None => None,
+                    Some(d) => match d.strip_prefix("v4l2:") {
+                        Some(p) => Some(p.to_string()),
+                        None => {
+                            return Err(usage(format!(
+                                "--depth `{d}`: give v4l2:NODE (a D435's Z16 node; `rover camera list`)"
+                            )));
+                        }
+                    },
+                };
+                has_depth = depth.is_some();
+                let colour = colour.to_string();
+                Some(Box::new(move || {
+                    crate::hw::v4l2::V4l2Camera::open(&colour, depth.as_deref(), &profile)
+                        .map(|c| Box::new(c) as Box<dyn crate::hw::camera::FrameSource>)
+                }))
+            } else {
+                return Err(usage(format!(
+                    "--camera `{c}`: give v4l2:NODE (a D435's colour node or a webcam, `rover camera list`) or sim-tcp:HOST:PORT (`rover sim-device --camera-tcp`)"
+                )));
+            }
         }
     };
-    if camera.is_none()
-        && let Some(step) = checked.plan.first_camera_step()
-    {
-        return Err(usage(format!(
-            "{}: line {}: `{}` needs the camera, and there is none (the RealSense D435 driver is not available yet; --camera sim-tcp:HOST:PORT takes the simulator's); missions without camera steps run",
-            checked.plan.source.display(),
-            step.0,
-            step.1
-        )));
+    if let Some(step) = checked.plan.first_camera_step() {
+        let why = if camera.is_none() {
+            "needs the camera, and there is none (--camera v4l2:NODE, or sim-tcp:HOST:PORT for the simulator's)"
+        } else if !has_depth {
+            "places what it sees by depth, and the camera has none (--depth v4l2:NODE, a D435's Z16 node)"
+        } else {
+            ""
+        };
+        if !why.is_empty() {
+            return Err(usage(format!(
+                "{}: line {}: `{}` {why}; missions without camera steps run",
+                checked.plan.source.display(),
+                step.0,
+                step.1
+            )));
+        }
     }
     crate::hw::robot::SerialRobot::open(&board, &lidar, camera, checked.robot.camera.frame_rate_hz)
         .map_err(usage)

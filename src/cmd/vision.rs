@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// Images bigger than this are not camera frames. Not in the seed.
 const MAX_IMAGE_BYTES: u64 = 64 << 20;
 
-fn load_profile(robot: Option<&Path>) -> Result<RobotProfile, Outcome> {
+pub(crate) fn load_profile(robot: Option<&Path>) -> Result<RobotProfile, Outcome> {
     match robot {
         None => Ok(RobotProfile::default()),
         Some(p) => RobotProfile::load(p).map_err(|d| {
@@ -462,31 +462,8 @@ pub fn frame_cmd(
         eprintln!("error: the simulated camera gave no frame");
         return Outcome::IoError;
     };
-    if let Some(out) = depth {
-        let mm: Vec<u16> = frame
-            .depth_m
-            .iter()
-            .map(|z| (z * 1000.0).round().clamp(0.0, 65535.0) as u16)
-            .collect();
-        let Some(d) = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
-            frame.width as u32,
-            frame.height as u32,
-            mm,
-        ) else {
-            eprintln!("error: the simulated depth image has the wrong size");
-            return Outcome::IoError;
-        };
-        if let Err(o) = write_png(&image::DynamicImage::ImageLuma16(d), out) {
-            return o;
-        }
-    }
-    let Some(img) = image::RgbImage::from_raw(frame.width as u32, frame.height as u32, frame.rgb)
-    else {
-        eprintln!("error: the simulated frame has the wrong size");
-        return Outcome::IoError;
-    };
-    let (width, height) = img.dimensions();
-    if let Err(o) = write_png(&image::DynamicImage::ImageRgb8(img), png) {
+    let (width, height) = (frame.width, frame.height);
+    if let Err(o) = write_frame(frame, png, depth) {
         return o;
     }
     println!(
@@ -500,6 +477,37 @@ pub fn frame_cmd(
         png.display()
     );
     Outcome::Ok
+}
+
+/// A camera frame as a PNG, and its depth as a 16-bit PNG in millimetres
+/// (0 = no return, as the RealSense writes it).
+pub(crate) fn write_frame(
+    frame: crate::robot::CameraFrame,
+    png: &Path,
+    depth: Option<&Path>,
+) -> Result<(), Outcome> {
+    if let Some(out) = depth {
+        let mm: Vec<u16> = frame
+            .depth_m
+            .iter()
+            .map(|z| (z * 1000.0).round().clamp(0.0, 65535.0) as u16)
+            .collect();
+        let Some(d) = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+            frame.width as u32,
+            frame.height as u32,
+            mm,
+        ) else {
+            eprintln!("error: the depth image has the wrong size");
+            return Err(Outcome::IoError);
+        };
+        write_png(&image::DynamicImage::ImageLuma16(d), out)?;
+    }
+    let Some(img) = image::RgbImage::from_raw(frame.width as u32, frame.height as u32, frame.rgb)
+    else {
+        eprintln!("error: the frame has the wrong size");
+        return Err(Outcome::IoError);
+    };
+    write_png(&image::DynamicImage::ImageRgb8(img), png)
 }
 
 /// `X,Y,DEG`: a point as `rover plan --from` takes it, and a heading in degrees.

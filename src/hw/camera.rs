@@ -1,10 +1,11 @@
-//! Camera links. On the real robot the camera is an Intel RealSense D435;
-//! its driver (librealsense, not packaged for Debian 12) is not built yet.
-//! What is built is the simulator's camera over TCP (`rover sim-device
-//! --camera-tcp`), so that missions that look for sensors run through the
-//! serial drivers in the loop too.
+//! Camera links, each a [`FrameSource`] behind one [`CameraFeed`]:
+//! - the real camera over V4L2 ([`super::v4l2`]): a RealSense D435's
+//!   colour and depth nodes, or any UVC webcam for colour alone;
+//! - the simulator's camera over TCP (`rover sim-device --camera-tcp`), so
+//!   that missions that look for sensors run through the serial drivers
+//!   in the loop too.
 //!
-//! The link, request and reply (all little-endian):
+//! The simulator's link, request and reply (all little-endian):
 //! - the host writes `F` (one byte): "the newest frame";
 //! - the device answers `RGBD`, `width: u32`, `height: u32`, `age_s: f64`
 //!   (how long ago it was taken), then `width·height·3` RGB bytes and
@@ -56,10 +57,6 @@ impl SimCameraLink {
         Ok(link)
     }
 
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
     /// The newest frame and how old it is, or `None` if none is new.
     pub fn request(&mut self) -> io::Result<Option<(CameraFrame, f64)>> {
         self.stream.write_all(b"F")?;
@@ -106,8 +103,31 @@ impl SimCameraLink {
     }
 }
 
+/// Where frames come from.
+pub trait FrameSource {
+    fn name(&self) -> &str;
+    /// The newest frame and how long ago it was taken, or `None` if none
+    /// is new since the last call.
+    fn grab(&mut self) -> io::Result<Option<(CameraFrame, f64)>>;
+}
+
+impl FrameSource for SimCameraLink {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn grab(&mut self) -> io::Result<Option<(CameraFrame, f64)>> {
+        self.request()
+    }
+}
+
+/// Opens a camera, again after it was lost.
+pub type OpenCamera = Box<dyn Fn() -> io::Result<Box<dyn FrameSource>> + Send>;
+
 /// The newest frame, fetched on a thread of its own at the camera's rate,
-/// so that the control loop never waits for a render or a transfer.
+/// so that the control loop never waits for a render or a transfer. The
+/// source lives on that thread (a V4L2 stream's mapped buffers are not
+/// `Send`); a camera that fails is reopened every second.
 pub struct CameraFeed {
     newest: Arc<Mutex<Feed>>,
     stop: Arc<AtomicBool>,
@@ -123,46 +143,78 @@ struct Feed {
 }
 
 impl CameraFeed {
-    /// Frames are stamped on the clock that started at `start`.
-    pub fn start(mut link: SimCameraLink, rate_hz: f64, start: Instant) -> CameraFeed {
+    /// Opens the camera on the feed's thread; an error there is this
+    /// call's. Frames are stamped on the clock that started at `start`.
+    pub fn start(open: OpenCamera, rate_hz: f64, start: Instant) -> io::Result<CameraFeed> {
         let newest = Arc::new(Mutex::new(Feed::default()));
         let stop = Arc::new(AtomicBool::new(false));
-        let name = link.name().to_string();
         let period = Duration::from_secs_f64(1.0 / rate_hz.max(0.1));
+        let (opened_tx, opened_rx) = std::sync::mpsc::channel();
         let thread = {
             let (newest, stop) = (Arc::clone(&newest), Arc::clone(&stop));
             std::thread::spawn(move || {
+                let mut source = match open() {
+                    Ok(s) => {
+                        let _ = opened_tx.send(Ok(s.name().to_string()));
+                        Some(s)
+                    }
+                    Err(e) => {
+                        let _ = opened_tx.send(Err(e));
+                        return;
+                    }
+                };
                 while !stop.load(Ordering::SeqCst) {
                     let asked = Instant::now();
-                    let got = link.request();
-                    let mut feed = newest.lock().unwrap_or_else(|e| e.into_inner());
-                    match got {
+                    let Some(link) = source.as_mut() else {
+                        match open() {
+                            Ok(s) => source = Some(s),
+                            Err(e) => {
+                                lock(&newest).error = Some(e.to_string());
+                                sleep_unless(&stop, Duration::from_secs(1));
+                            }
+                        }
+                        continue;
+                    };
+                    match link.grab() {
                         Ok(Some((mut frame, age_s))) => {
                             frame.stamp_s = asked.duration_since(start).as_secs_f64() - age_s;
+                            let mut feed = lock(&newest);
                             feed.frame = Some(frame);
                             feed.frames += 1;
                             feed.error = None;
                         }
                         Ok(None) => {}
                         Err(e) => {
-                            feed.error = Some(e.to_string());
-                            drop(feed);
-                            // A camera that went away: try again, slowly.
-                            std::thread::sleep(Duration::from_secs(1));
+                            lock(&newest).error = Some(e.to_string());
+                            // A camera that went away: open it again, slowly.
+                            source = None;
+                            sleep_unless(&stop, Duration::from_secs(1));
                             continue;
                         }
                     }
-                    drop(feed);
                     std::thread::sleep(period.saturating_sub(asked.elapsed()));
                 }
             })
         };
-        CameraFeed {
+        let name = match opened_rx.recv() {
+            Ok(Ok(name)) => name,
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                return Err(e);
+            }
+            Err(_) => {
+                let _ = thread.join();
+                return Err(io::Error::other(
+                    "the camera's thread ended before it opened",
+                ));
+            }
+        };
+        Ok(CameraFeed {
             newest,
             stop,
             thread: Some(thread),
             name,
-        }
+        })
     }
 
     /// The newest frame, once.
@@ -180,6 +232,18 @@ impl CameraFeed {
 
     pub fn error(&self) -> Option<String> {
         self.newest.lock().ok().and_then(|f| f.error.clone())
+    }
+}
+
+fn lock(feed: &Mutex<Feed>) -> std::sync::MutexGuard<'_, Feed> {
+    feed.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Sleeps `d`, waking early when `stop` is set (so that a drop never waits long).
+fn sleep_unless(stop: &AtomicBool, d: Duration) {
+    let until = Instant::now() + d;
+    while !stop.load(Ordering::SeqCst) && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 

@@ -14,7 +14,7 @@
 
 use super::board::driver::{Board, BoardError};
 use super::board::protocol::Request;
-use super::camera::{CameraFeed, SimCameraLink};
+use super::camera::{CameraFeed, OpenCamera};
 use super::port::{self, Address, Link};
 use super::scip::driver::{LinkStats, Urg, UrgError, UrgInfo};
 use super::scip::transport::Transport;
@@ -58,6 +58,8 @@ pub enum HardwareError {
     Board(#[from] BoardError),
     #[error("lidar at {address}: {source}")]
     Lidar { address: String, source: UrgError },
+    #[error("camera: {0}")]
+    Camera(std::io::Error),
     #[error("lidar: cannot open {address}: {source}")]
     LidarOpen {
         address: String,
@@ -136,12 +138,16 @@ impl SerialRobot {
     pub fn open(
         board: &Address,
         lidar: &Address,
-        camera: Option<SimCameraLink>,
+        camera: Option<OpenCamera>,
         camera_rate_hz: f64,
     ) -> Result<SerialRobot, HardwareError> {
+        let start = Instant::now();
+        let camera = camera
+            .map(|c| CameraFeed::start(c, camera_rate_hz, start))
+            .transpose()
+            .map_err(HardwareError::Camera)?;
         let (urg, _info) = start_lidar(lidar)?;
         let board_link = Board::connect(board)?;
-        let start = Instant::now();
         let (tx, rx) = mpsc::channel();
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -172,7 +178,7 @@ impl SerialRobot {
             newest_scan: None,
             board_failure: None,
             parked: None,
-            camera: camera.map(|c| CameraFeed::start(c, camera_rate_hz, start)),
+            camera,
             bumps: 0,
         })
     }
@@ -287,7 +293,11 @@ impl SerialRobot {
 
 impl Drop for SerialRobot {
     fn drop(&mut self) {
-        self.send(Request::Stop);
+        // The board's watchdog would stop it 200 ms later anyway; a robot
+        // that stops now, and is seen to, is better.
+        if let Some(b) = &mut self.board {
+            b.stop_confirmed(Duration::from_millis(300));
+        }
         self.lidar_stop.store(true, Ordering::SeqCst);
         if let Some(t) = self.lidar_thread.take() {
             let _ = t.join();

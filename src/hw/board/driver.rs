@@ -4,7 +4,7 @@
 
 use super::protocol::{
     FrameError, PROTOCOL_VERSION, Reply, Request, Splitter, State, Version, decode_reply,
-    error_code,
+    error_code, flags,
 };
 use crate::hw::port::{self, Address, Link};
 use serde::Serialize;
@@ -267,6 +267,31 @@ impl Board {
             Reply::Error { .. } => self.stats.error_replies += 1,
             Reply::Version(_) => {}
         }
+    }
+
+    /// Sends STOP until the board answers with its motors off, for up to
+    /// `limit`; true once it has. For the last words to a board: a port
+    /// closed right after a write can lose what the device had not read.
+    pub fn stop_confirmed(&mut self, limit: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            let asked = Instant::now();
+            if self.request(Request::Stop).is_err() {
+                return false;
+            }
+            let before = self.stats.replies;
+            while asked.elapsed() < Duration::from_millis(50) {
+                if self.poll(Duration::from_millis(10)).is_err() {
+                    return false;
+                }
+                if self.stats.replies > before
+                    && self.state.is_some_and(|s| s.flags & flags::MOTORS_ON == 0)
+                {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// How long the board has left a request unanswered.
