@@ -582,7 +582,16 @@ fn ctrl_c_stops_the_robot_and_resume_finishes_the_route() {
         "rover-hw-resume-truth-{}.jsonl",
         std::process::id()
     ));
-    let dev = Device::start("resume", &["--truth-log", &truth.display().to_string()]);
+    // With the camera: it sees the cable tray under the lidar's plane.
+    let dev = Device::start(
+        "resume",
+        &[
+            "--truth-log",
+            &truth.display().to_string(),
+            "--camera-tcp",
+            "0",
+        ],
+    );
     let exec = dev.exec("missions/route.mis").spawn().unwrap();
     // Into the third step (the route's `try`), well past the wait.
     std::thread::sleep(Duration::from_secs(22));
@@ -661,11 +670,11 @@ fn ctrl_c_stops_the_robot_and_resume_finishes_the_route() {
     };
     let before = statuses(&first);
     let after = statuses(&done);
-    for ((id, status, runs), (_, status2, runs2)) in before.iter().zip(&after) {
+    for ((id, status, _), (_, status2, runs2)) in before.iter().zip(&after) {
         if status == "done" {
             assert_eq!(
-                (status2, runs2),
-                (status, runs),
+                (status2.as_str(), *runs2),
+                ("done", 0),
                 "step {id} ran again: {after:?}"
             );
         }
@@ -676,4 +685,66 @@ fn ctrl_c_stops_the_robot_and_resume_finishes_the_route() {
     );
     assert_eq!(done["collisions"], 0, "{stdout2}");
     let _ = std::fs::remove_file(&truth);
+}
+
+/// The board's cable pulled and plugged back, through `SerialRobot`
+/// itself: the robot fails (within the 500 ms the protocol allows), keeps
+/// reopening the port with back-off, and is whole again once it is back,
+/// its encoder counts carried across.
+#[test]
+fn the_board_pulled_and_plugged_back_reconnects() {
+    use rover::robot::{Health, Robot};
+    let _g = serial();
+    let mut dev = Device::start("replug", &[]);
+    let board = Address::Serial {
+        path: PathBuf::from(dev.port("board")),
+        baud: 115_200,
+    };
+    let lidar = Address::Serial {
+        path: PathBuf::from(dev.port("lidar")),
+        baud: 19_200,
+    };
+    let mut robot =
+        rover::hw::robot::SerialRobot::open(&board, &lidar, None, 15.0, 0.0).expect("open");
+    let run_for =
+        |robot: &mut rover::hw::robot::SerialRobot, s: f64, until: &dyn Fn(&Health) -> bool| {
+            let start = Instant::now();
+            while start.elapsed().as_secs_f64() < s {
+                robot.set_wheel_speeds(0.1, 0.1);
+                robot.advance(0.02);
+                let h = robot.health();
+                if until(&h) {
+                    return Some((start.elapsed(), h));
+                }
+            }
+            None
+        };
+    assert!(
+        run_for(&mut robot, 1.0, &|h| *h != Health::Ok).is_none(),
+        "unhealthy before the fault"
+    );
+    let before = robot.encoders();
+    assert!(before.left > 0, "the wheels did not turn: {before:?}");
+    dev.say("unplug board 1.5");
+    let (took, h) =
+        run_for(&mut robot, 2.0, &|h| matches!(h, Health::Failed(_))).expect("never failed");
+    assert!(took < Duration::from_millis(500), "failed after {took:?}");
+    let Health::Failed(why) = h else {
+        unreachable!()
+    };
+    assert!(why.contains("motor board"), "{why}");
+    // Back within the back-off's 2 s after the port returns.
+    let (_, _) = run_for(&mut robot, 6.0, &|h| *h == Health::Ok).expect("never came back");
+    assert!(
+        run_for(&mut robot, 1.0, &|h| *h != Health::Ok).is_none(),
+        "unhealthy after it came back"
+    );
+    let after = robot.encoders();
+    assert!(
+        after.left > before.left,
+        "counts did not go on: {before:?} then {after:?}"
+    );
+    let links = robot.links().expect("links");
+    assert!(links["board"]["reconnects"].as_u64() >= Some(1), "{links}");
+    robot.stop();
 }

@@ -85,7 +85,13 @@ pub fn exec(args: ExecArgs) -> Outcome {
     };
     eprint_diags(&checked.warnings, Some(&source));
     let (mut robot, truth_layout): (Box<dyn crate::robot::Robot>, _) = match &args.robot {
-        Some(board) => match hardware(board, args.lidar.as_deref(), &checked, &args) {
+        Some(board) => match hardware(
+            board,
+            args.lidar.as_deref(),
+            &checked,
+            &args,
+            resume.as_ref(),
+        ) {
             Ok(r) => (Box::new(r), None),
             Err(o) => return o,
         },
@@ -156,6 +162,7 @@ fn hardware(
     lidar: Option<&str>,
     checked: &check::Checked,
     args: &ExecArgs,
+    resume: Option<&Resume>,
 ) -> Result<crate::hw::robot::SerialRobot, Outcome> {
     use crate::hw::port::parse_address;
     if args.sim.is_some() || args.seed.is_some() {
@@ -255,8 +262,15 @@ fn hardware(
             )));
         }
     }
-    crate::hw::robot::SerialRobot::open(&board, &lidar, camera, checked.robot.camera.frame_rate_hz)
-        .map_err(usage)
+    let start_time_s = resume.map_or(0.0, |r| r.checkpoint.sim_time_s);
+    crate::hw::robot::SerialRobot::open(
+        &board,
+        &lidar,
+        camera,
+        checked.robot.camera.frame_rate_hz,
+        start_time_s,
+    )
+    .map_err(usage)
 }
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's

@@ -227,6 +227,7 @@ pub fn run(
             // Wheels first, then everything else.
             ctx.stop();
             tree.halt(&mut ctx);
+            settle(&mut ctx);
             break (
                 Outcome::Interrupted,
                 Some("interrupted (Ctrl-C)".to_string()),
@@ -417,6 +418,26 @@ pub fn run(
     };
     ctx.record.run.write_report(&report)?;
     Ok(report)
+}
+
+/// After a stop, let the robot coast to a standstill (up to 1.5 s),
+/// counting the wheels, so that the checkpoint's pose is where it stands
+/// and not where it was when the stop was sent: a resumed run starts from
+/// there. Still means no encoder count for three control periods.
+fn settle(ctx: &mut ExecContext) {
+    let periods = (1.5 / ctx.settings.control_dt_s).ceil() as usize;
+    let mut still = 0;
+    let mut last = ctx.link.robot.encoders();
+    for _ in 0..periods {
+        ctx.link.robot.advance(ctx.settings.control_dt_s);
+        ctx.update_odometry();
+        let now = ctx.link.robot.encoders();
+        still = if now == last { still + 1 } else { 0 };
+        last = now;
+        if still >= 3 {
+            break;
+        }
+    }
 }
 
 fn checkpoint(

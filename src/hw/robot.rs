@@ -134,14 +134,21 @@ pub struct SerialRobot {
 
 impl SerialRobot {
     /// Connects to both devices; any that is missing, busy, silent or not
-    /// what it should be is an error before anything moves.
+    /// what it should be is an error before anything moves. The robot's
+    /// clock starts at `start_time_s` (a resumed run goes on from its
+    /// checkpoint's time).
     pub fn open(
         board: &Address,
         lidar: &Address,
         camera: Option<OpenCamera>,
         camera_rate_hz: f64,
+        start_time_s: f64,
     ) -> Result<SerialRobot, HardwareError> {
-        let start = Instant::now();
+        let now = Instant::now();
+        let start = Duration::try_from_secs_f64(start_time_s)
+            .ok()
+            .and_then(|d| now.checked_sub(d))
+            .unwrap_or(now);
         let camera = camera
             .map(|c| CameraFeed::start(c, camera_rate_hz, start))
             .transpose()
@@ -159,7 +166,7 @@ impl SerialRobot {
             start,
             board: Some(board_link),
             board_address: board.clone(),
-            board_retry_at: start,
+            board_retry_at: now,
             board_backoff: BACKOFF_MIN,
             ticks: [0; 2],
             bumpers: 0,
@@ -173,7 +180,7 @@ impl SerialRobot {
                 ..Default::default()
             },
             lidar_stats_base: LinkStats::default(),
-            lidar_last: start,
+            lidar_last: now,
             lidar_down: None,
             newest_scan: None,
             board_failure: None,
