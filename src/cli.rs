@@ -70,6 +70,35 @@ enum Command {
         /// --camera-tcp`). Without one, missions with camera steps are refused.
         #[arg(long, value_name = "sim-tcp:HOST:PORT", requires = "robot")]
         camera: Option<String>,
+        /// The readings store (SQLite); default
+        /// $XDG_DATA_HOME/rover/readings.sqlite, else ~/.local/share/rover/readings.sqlite.
+        #[arg(long, value_name = "PATH")]
+        store: Option<PathBuf>,
+    },
+    /// The readings store: list readings (a table, or --csv / --json), or
+    /// `plot` a sensor's trend.
+    #[command(args_conflicts_with_subcommands = true)]
+    Readings {
+        #[command(subcommand)]
+        command: Option<ReadingsCommand>,
+        /// Only this sensor: its id or its BLE address.
+        #[arg(long, value_name = "ID")]
+        sensor: Option<String>,
+        /// Only readings taken at or after T: RFC 3339 (2026-12-14T08:00:00Z) or a date (2026-12-14, UTC).
+        #[arg(long, value_name = "T")]
+        since: Option<String>,
+        /// Only this run (its id: the run folder's name).
+        #[arg(long, value_name = "RUN")]
+        run: Option<String>,
+        /// Print CSV, one row per reading.
+        #[arg(long, conflicts_with = "json")]
+        csv: bool,
+        /// Print a JSON list, one object per reading.
+        #[arg(long)]
+        json: bool,
+        /// The readings store (default as for `rover exec`).
+        #[arg(long, value_name = "PATH")]
+        store: Option<PathBuf>,
     },
     /// Emulate the seed robot's devices, backed by the simulator at
     /// wall-clock pace: the motor board and the URG-04LX on pseudo-terminals
@@ -202,6 +231,20 @@ enum Command {
     Lidar {
         #[command(subcommand)]
         command: LidarCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum ReadingsCommand {
+    /// Draw a sensor's trend: the RMS of each reading's values against its time.
+    Plot {
+        /// A sensor id or BLE address.
+        sensor: String,
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+        /// The readings store (default as for `rover exec`).
+        #[arg(long, value_name = "PATH")]
+        store: Option<PathBuf>,
     },
 }
 
@@ -576,6 +619,7 @@ pub fn main() -> ExitCode {
             robot,
             lidar,
             camera,
+            store,
         } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
@@ -586,6 +630,32 @@ pub fn main() -> ExitCode {
             robot,
             lidar,
             camera,
+            store,
+        }),
+        Command::Readings {
+            command: Some(ReadingsCommand::Plot { sensor, png, store }),
+            ..
+        } => crate::cmd::readings::plot(&sensor, &png, store.as_deref()),
+        Command::Readings {
+            command: None,
+            sensor,
+            since,
+            run,
+            csv,
+            json,
+            store,
+        } => crate::cmd::readings::list(crate::cmd::readings::ListArgs {
+            sensor,
+            since,
+            run,
+            format: if csv {
+                crate::cmd::readings::Format::Csv
+            } else if json {
+                crate::cmd::readings::Format::Json
+            } else {
+                crate::cmd::readings::Format::Table
+            },
+            store,
         }),
         Command::SimDevice {
             world,

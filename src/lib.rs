@@ -26,6 +26,7 @@ pub mod robot;
 pub mod sim;
 pub mod slam;
 pub mod source;
+pub mod store;
 pub mod units;
 pub mod vision;
 pub mod world;

@@ -272,6 +272,7 @@ fn ctrl_c_stops_checkpoints_and_resume_finishes() {
             "--out",
             out.to_str().unwrap(),
         ])
+        .env("XDG_DATA_HOME", data_home())
         .current_dir(root())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

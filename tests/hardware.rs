@@ -111,6 +111,8 @@ impl Device {
             format!("scip:{}", self.port("lidar")),
             "--out".into(),
             self.dir.join("runs").display().to_string(),
+            "--store".into(),
+            self.dir.join("readings.sqlite").display().to_string(),
         ];
         if let Some(p) = self.camera_port {
             a.push("--camera".into());

@@ -71,7 +71,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
                 truth_layout: Some(truth_layout),
             };
             let report =
-                match run_loop::run(&checked, &source.text, &mut sim, &mut dir, None, &options) {
+                match run_loop::run(&checked, &source.text, &mut sim, &mut dir, None, &options, None) {
                     Ok(r) => r,
                     Err(e) => return usage(e),
                 };

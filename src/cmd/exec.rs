@@ -1,12 +1,14 @@
 //! `rover exec` as a command: find the mission, check it, pick the robot
 //! (the simulator, for now), run, print the summary, set the exit code.
 
-use crate::exec::record::{Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash};
+use crate::exec::context::{ReadingSink, SinkReading};
+use crate::exec::record::{KeptReading, Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash};
 use crate::exec::run::{Resume, RunOptions, reading_line, run};
 use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::map::Map;
 use crate::mission::check;
 use crate::sim::{Sim, SimOptions};
+use crate::store::{NewReading, RunRow, Store};
 use crate::units::human_duration;
 use crate::world::{World, world_path};
 use std::io::IsTerminal;
@@ -27,6 +29,43 @@ pub struct ExecArgs {
     pub lidar: Option<String>,
     /// `sim-tcp:HOST:PORT`: the simulator's camera (with `robot`).
     pub camera: Option<String>,
+    /// The readings store; default [`crate::store::default_path`].
+    pub store: Option<PathBuf>,
+}
+
+/// Each reading into the store, then a line on stdout: a printed
+/// `stored reading` line is a committed one.
+struct StoreSink {
+    store: Store,
+    run_id: String,
+    progress: Option<indicatif::ProgressBar>,
+}
+
+impl ReadingSink for StoreSink {
+    fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    fn keep(&mut self, r: &SinkReading) -> Result<(), String> {
+        let time_utc = crate::store::time::now_rfc3339();
+        self.store.insert_reading(&NewReading {
+            run_id: &self.run_id,
+            seq: r.seq,
+            step_id: r.step_id,
+            loop_sensor: r.loop_sensor,
+            time_utc: &time_utc,
+            pose: r.pose,
+            // The simulator's radio has no raw payload.
+            raw_payload: None,
+            reading: r.reading,
+        })?;
+        let line = format!("  stored reading {}: {}", r.seq, reading_line(r.reading));
+        match &self.progress {
+            Some(bar) => bar.suspend(|| println!("{line}")),
+            None => println!("{line}"),
+        }
+        Ok(())
+    }
 }
 
 pub(super) fn usage(msg: impl std::fmt::Display) -> Outcome {
@@ -42,7 +81,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
     {
         return usage(format!("cannot install the Ctrl-C handler: {e}"));
     }
-    let resume = match &args.resume {
+    let mut resume = match &args.resume {
         None => None,
         Some(dir) => match RunDir::read_checkpoint(dir) {
             Ok(checkpoint) => Some(Resume {
@@ -82,6 +121,38 @@ pub fn exec(args: ExecArgs) -> Outcome {
         }
     };
     eprint_diags(&checked.warnings, Some(&source));
+    let store_path = match args.store.clone().map_or_else(crate::store::default_path, Ok) {
+        Ok(p) => p,
+        Err(e) => return usage(e),
+    };
+    let store = match Store::open(&store_path) {
+        Ok(s) => s,
+        Err(e) => return usage(format!("readings store: {e}")),
+    };
+    if let Some(r) = &mut resume {
+        // Readings stored after the checkpoint was written count as read.
+        let id = run_id_of(r.checkpoint.run_id.as_deref(), Path::new(&r.from));
+        let kept = match store.run_readings(&id) {
+            Ok(k) => k,
+            Err(e) => return usage(format!("readings store: {e}")),
+        };
+        let taken = r.checkpoint.absorb(
+            kept.into_iter()
+                .map(|k| KeptReading {
+                    seq: k.seq,
+                    step_id: k.step_id.clone(),
+                    loop_sensor: k.loop_sensor.clone(),
+                    reading: k.to_reading(),
+                })
+                .collect(),
+        );
+        if taken > 0 {
+            eprintln!(
+                "note: {taken} reading(s) of run {id} were stored after its last checkpoint; those sensors are not read again"
+            );
+        }
+        r.checkpoint.run_id = Some(id);
+    }
     let (mut robot, truth_layout): (Box<dyn crate::robot::Robot>, _) = match &args.robot {
         Some(board) => match hardware(board, args.lidar.as_deref(), &checked, &args) {
             Ok(r) => (Box::new(r), None),
@@ -123,6 +194,31 @@ pub fn exec(args: ExecArgs) -> Outcome {
         );
         bar
     });
+    let mut started = RunRow {
+        id: match &resume {
+            Some(r) => r.checkpoint.run_id.clone().unwrap_or_default(),
+            None => run_id_of(None, &run_dir.path),
+        },
+        mission: checked.plan.name.clone(),
+        mission_file: mission_path.display().to_string(),
+        run_dir: run_dir.path.display().to_string(),
+        started_utc: crate::store::time::now_rfc3339(),
+        ended_utc: None,
+        outcome: None,
+        reason: None,
+    };
+    let began = match &resume {
+        Some(_) => store.start_run(&started),
+        None => store.create_run(&started).map(|id| started.id = id),
+    };
+    if let Err(e) = began {
+        return usage(format!("readings store: {e}"));
+    }
+    let mut sink = StoreSink {
+        store,
+        run_id: started.id,
+        progress: progress.clone(),
+    };
     let run_options = RunOptions {
         realtime: args.realtime,
         interrupt,
@@ -136,15 +232,40 @@ pub fn exec(args: ExecArgs) -> Outcome {
         &mut run_dir,
         resume.as_ref(),
         &run_options,
+        Some(&mut sink),
     ) {
         Ok(r) => r,
         Err(e) => return usage(format!("{}: {e}", run_dir.path.display())),
     };
     print!("{}", summary(&report, &run_dir.path));
+    let outcome = serde_json::to_value(report.outcome)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    if let Err(e) = sink.store.finish_run(
+        &sink.run_id,
+        &outcome,
+        report.reason.as_deref(),
+        &report.steps,
+    ) {
+        // The readings are stored; only the run's end is not.
+        eprintln!("error: readings store: {e}");
+        return Outcome::IoError;
+    }
     match report.outcome {
         RunOutcome::Succeeded => Outcome::Ok,
         _ => Outcome::Invalid,
     }
+}
+
+/// A resumed run's id in the store: the checkpoint's, or for a checkpoint
+/// from before the store, its folder's name.
+fn run_id_of(from_checkpoint: Option<&str>, dir: &Path) -> String {
+    from_checkpoint.map(str::to_string).unwrap_or_else(|| {
+        dir.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| dir.display().to_string())
+    })
 }
 
 /// The real robot: the board at `board` (`serial:PORT[@BAUD]`), the lidar

@@ -548,12 +548,18 @@ impl<'a> Action<Ctx<'a>> for ReadBle {
         match ctx.link.robot.ble_poll() {
             BlePoll::Done(reading) => {
                 let sim_time_s = ctx.link.robot.now_s();
-                ctx.record.readings.push(Reading {
+                let reading = Reading {
                     sensor: self.sensor.clone(),
                     sim_time_s,
                     reading,
-                });
-                Status::Success
+                };
+                match ctx.keep_reading(reading) {
+                    Ok(()) => Status::Success,
+                    Err(e) => {
+                        self.reason = Some(e);
+                        Status::Failure
+                    }
+                }
             }
             BlePoll::Failed(why) => {
                 self.reason = Some(format!(

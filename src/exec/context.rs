@@ -260,9 +260,33 @@ impl Navigation {
     }
 }
 
+/// Where each reading goes as it arrives, before the run counts it: the
+/// readings store, behind this seam so the executor does no I/O of its own.
+pub trait ReadingSink {
+    /// The run's id there (kept in the checkpoint for `--resume`).
+    fn run_id(&self) -> &str;
+    /// Keep the reading durably; `Err` (why, naming the file) fails the run.
+    fn keep(&mut self, reading: &SinkReading) -> Result<(), String>;
+}
+
+/// A reading on its way to the [`ReadingSink`].
+pub struct SinkReading<'r> {
+    /// Its place in the run, from 0, counting the readings before a resume.
+    pub seq: u64,
+    pub step_id: Option<&'r str>,
+    pub loop_sensor: Option<&'r str>,
+    /// The estimate when it arrived.
+    pub pose: Pose2,
+    pub reading: &'r Reading,
+}
+
 /// What the run leaves behind, and what its checkpoint needs.
 pub struct RunRecord<'a> {
     pub run: &'a mut RunDir,
+    /// The readings store; `None` keeps readings in the report only (`rover bench`).
+    pub sink: Option<&'a mut dyn ReadingSink>,
+    /// Set when the sink refused a reading: the run loop ends the run.
+    pub sink_error: Option<String>,
     pub steps: Vec<StepRecord>,
     pub readings: Vec<Reading>,
     pub logs: Vec<String>,
@@ -402,6 +426,33 @@ impl ExecContext<'_> {
 
     pub fn current_sensor(&mut self) -> Option<String> {
         self.tree.blackboard.get(CURRENT_SENSOR).map(str::to_string)
+    }
+
+    /// A reading arrived: into the sink (committed before anything counts
+    /// it), then into the record. `Err` is the step's failure reason; the
+    /// run loop then ends the run, since every later reading would be lost too.
+    pub fn keep_reading(&mut self, reading: Reading) -> Result<(), String> {
+        let pose = self.pose();
+        let loop_sensor = self.current_sensor();
+        let record = &mut self.record;
+        if let Some(sink) = record.sink.as_deref_mut() {
+            let step_id = self.tree.current_step.map(|i| record.steps[i].id.as_str());
+            let r = SinkReading {
+                seq: record.readings.len() as u64,
+                step_id,
+                loop_sensor: loop_sensor.as_deref(),
+                pose,
+                reading: &reading,
+            };
+            if let Err(e) = sink.keep(&r) {
+                let what = reading.sensor.as_deref().unwrap_or(&reading.reading.address);
+                let reason = format!("the reading of {what} could not be stored: {e}");
+                record.sink_error = Some(reason.clone());
+                return Err(reason);
+            }
+        }
+        record.readings.push(reading);
+        Ok(())
     }
 }
 

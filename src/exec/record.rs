@@ -124,6 +124,66 @@ pub struct Checkpoint {
     /// What the camera found before the checkpoint.
     #[serde(default)]
     pub sensors_detected: Vec<super::looking::DetectedSensor>,
+    /// The run's id in the readings store; a resumed run keeps it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_id: Option<String>,
+}
+
+/// A reading the readings store holds for this run: what
+/// [`Checkpoint::absorb`] needs to count it on resume.
+pub struct KeptReading {
+    pub seq: u64,
+    /// The step that read it (`2.2`).
+    pub step_id: Option<String>,
+    /// The `for each sensor` entry it was read for.
+    pub loop_sensor: Option<String>,
+    pub reading: Reading,
+}
+
+impl Checkpoint {
+    /// Take in the readings stored after this checkpoint was written (the
+    /// run was killed between a reading and the next checkpoint), so the
+    /// resumed run neither reads those sensors again nor numbers a new
+    /// reading like a stored one: a reading's `for each sensor` entry counts
+    /// as visited, and a top-level `read ble` step as finished. The store
+    /// commits each reading before the run counts it, so its readings of a
+    /// run extend the checkpoint's. Returns how many were taken in.
+    pub fn absorb(&mut self, mut kept: Vec<KeptReading>) -> usize {
+        kept.sort_by_key(|k| k.seq);
+        let mut taken = 0;
+        for k in kept {
+            let next = self.readings.len() as u64;
+            if k.seq < next {
+                continue;
+            }
+            if k.seq > next {
+                // A gap: a store that missed readings; numbering goes on from it.
+                break;
+            }
+            self.readings.push(k.reading);
+            taken += 1;
+            let Some(step) = k.step_id else { continue };
+            let Some(top) = step
+                .split('.')
+                .next()
+                .and_then(|s| s.parse::<usize>().ok())
+                .and_then(|n| n.checked_sub(1))
+            else {
+                continue;
+            };
+            if step.contains('.') {
+                let Some(sensor) = k.loop_sensor else { continue };
+                match self.visited_sensors.iter_mut().find(|(i, _)| *i == top) {
+                    Some((_, v)) if v.contains(&sensor) => {}
+                    Some((_, v)) => v.push(sensor),
+                    None => self.visited_sensors.push((top, vec![sensor])),
+                }
+            } else if !self.finished_steps.contains(&top) {
+                self.finished_steps.push(top);
+            }
+        }
+        taken
+    }
 }
 
 pub struct RunDir {
@@ -235,7 +295,7 @@ fn timestamp() -> String {
 }
 
 /// Howard Hinnant's days-to-civil algorithm.
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
+pub(crate) fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let z = z + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);

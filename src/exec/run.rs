@@ -50,6 +50,7 @@ pub fn run(
     run_dir: &mut RunDir,
     resume: Option<&Resume>,
     options: &RunOptions,
+    sink: Option<&mut dyn super::context::ReadingSink>,
 ) -> std::io::Result<Report> {
     let profile = &checked.robot;
     let bundle = match (checked.bundle.as_ref(), first_map_room(&checked.plan)) {
@@ -174,6 +175,12 @@ pub fn run(
         },
         record: RunRecord {
             run: run_dir,
+            // Shortened to the context's lifetime (`&mut` is invariant).
+            sink: match sink {
+                Some(s) => Some(s),
+                None => None,
+            },
+            sink_error: None,
             steps,
             readings: cp.map_or_else(Vec::new, |c| c.readings.clone()),
             logs: Vec::new(),
@@ -262,6 +269,15 @@ pub fn run(
             }
         }
         let status = tree.tick(&mut ctx);
+        if let Some(reason) = ctx.record.sink_error.take() {
+            // Readings could no longer be kept: stop here, safely, with
+            // the checkpoint at the last stored reading.
+            ctx.stop();
+            if status == Status::Running {
+                tree.halt(&mut ctx);
+            }
+            break (Outcome::Failed, Some(reason));
+        }
         if status != Status::Running {
             ctx.stop();
             break match (status, tree.aborted()) {
@@ -450,6 +466,7 @@ fn checkpoint(
         readings: ctx.record.readings.clone(),
         collisions: collisions_before + ctx.link.robot.collisions(),
         sensors_detected: ctx.nav.sensors.detected.clone(),
+        run_id: ctx.record.sink.as_ref().map(|s| s.run_id().to_string()),
     }
 }
 

@@ -34,6 +34,7 @@ pub fn rover_in(dir: &Path, args: &[&str]) -> Run {
 pub fn rover_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
     let out: Output = Command::new(env!("CARGO_BIN_EXE_rover"))
         .args(args)
+        .env("XDG_DATA_HOME", data_home())
         .envs(env.iter().copied())
         .current_dir(dir)
         .output()
@@ -43,6 +44,14 @@ pub fn rover_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     }
+}
+
+/// `XDG_DATA_HOME` for every rover the tests run, so a run's default
+/// readings store is in the temp dir, never in the real home.
+pub fn data_home() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rover-test-data-home-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    dir
 }
 
 pub fn report(run_dir: &Path) -> serde_json::Value {
