@@ -15,7 +15,11 @@ use std::path::{Path, PathBuf};
 fn readings_json(store: &Path) -> Vec<serde_json::Value> {
     let r = rover(&["readings", "--json", "--store", store.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    serde_json::from_str::<serde_json::Value>(&r.stdout).unwrap().as_array().unwrap().clone()
+    serde_json::from_str::<serde_json::Value>(&r.stdout)
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
 }
 
 /// `stored reading N: SENSOR ADDRESS: …` → (N, SENSOR).
@@ -56,22 +60,43 @@ fn kill_and_resume(name: &str, kill_after: usize) -> (usize, usize) {
         }
     }
     let status = child.wait().unwrap();
-    assert_eq!(acked.len(), kill_after, "the mission ended before {kill_after} readings");
+    assert_eq!(
+        acked.len(),
+        kill_after,
+        "the mission ended before {kill_after} readings"
+    );
     assert!(!status.success(), "killed");
     let dir = run_dir(&out.join("runs"));
-    assert!(!dir.join("report.json").exists(), "it died before writing its report");
+    assert!(
+        !dir.join("report.json").exists(),
+        "it died before writing its report"
+    );
 
     let stored = readings_json(&store);
     let stored_keys: BTreeSet<(u64, String)> = stored
         .iter()
-        .map(|r| (r["seq"].as_u64().unwrap(), r["sensor_id"].as_str().unwrap().to_string()))
+        .map(|r| {
+            (
+                r["seq"].as_u64().unwrap(),
+                r["sensor_id"].as_str().unwrap().to_string(),
+            )
+        })
         .collect();
     for a in &acked {
-        assert!(stored_keys.contains(a), "acknowledged {a:?} is not stored: {stored_keys:?}");
+        assert!(
+            stored_keys.contains(a),
+            "acknowledged {a:?} is not stored: {stored_keys:?}"
+        );
     }
     let at_kill = stored.len();
 
-    let r = rover(&["exec", "--resume", dir.to_str().unwrap(), "--store", store.to_str().unwrap()]);
+    let r = rover(&[
+        "exec",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--store",
+        store.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let again: Vec<(u64, String)> = r.stdout.lines().filter_map(acknowledged).collect();
     for (_, sensor) in &again {
@@ -83,15 +108,38 @@ fn kill_and_resume(name: &str, kill_after: usize) -> (usize, usize) {
     }
     let all = readings_json(&store);
     let run_ids: BTreeSet<&str> = all.iter().map(|r| r["run_id"].as_str().unwrap()).collect();
-    assert_eq!(run_ids.len(), 1, "the resumed run continues the same run id");
+    assert_eq!(
+        run_ids.len(),
+        1,
+        "the resumed run continues the same run id"
+    );
     let seqs: Vec<u64> = all.iter().map(|r| r["seq"].as_u64().unwrap()).collect();
-    assert_eq!(seqs, (0..all.len() as u64).collect::<Vec<_>>(), "each reading once, in order");
-    let sensors: BTreeSet<&str> = all.iter().map(|r| r["sensor_id"].as_str().unwrap()).collect();
-    assert_eq!(sensors.len(), all.len(), "no sensor stored twice: {sensors:?}");
+    assert_eq!(
+        seqs,
+        (0..all.len() as u64).collect::<Vec<_>>(),
+        "each reading once, in order"
+    );
+    let sensors: BTreeSet<&str> = all
+        .iter()
+        .map(|r| r["sensor_id"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        sensors.len(),
+        all.len(),
+        "no sensor stored twice: {sensors:?}"
+    );
     let rep = report(&dir);
     assert_eq!(rep["outcome"], "succeeded");
-    assert_eq!(rep["readings"].as_array().unwrap().len(), all.len(), "the report has them all");
+    assert_eq!(
+        rep["readings"].as_array().unwrap().len(),
+        all.len(),
+        "the report has them all"
+    );
     assert!(all.len() >= 4, "every known sensor: {sensors:?}");
+    let id = run_ids.iter().next().unwrap();
+    let run = Store::open(&store).unwrap().run(id).unwrap().unwrap();
+    assert_eq!(run.outcome.as_deref(), Some("succeeded"), "{run:?}");
+    assert_eq!(run.run_dir, dir.display().to_string());
     (acked.len(), at_kill)
 }
 
@@ -125,7 +173,11 @@ fn reading(sensor: &str, scale: f64) -> Reading {
 fn sample_store(name: &str) -> PathBuf {
     let path = temp_dir(name).join("s.sqlite");
     let mut s = Store::open(&path).unwrap();
-    let times = ["2026-12-14T08:00:00.000Z", "2026-12-15T08:00:00.000Z", "2026-12-15T09:30:00.000Z"];
+    let times = [
+        "2026-12-14T08:00:00.000Z",
+        "2026-12-15T08:00:00.000Z",
+        "2026-12-15T09:30:00.000Z",
+    ];
     for (i, run) in ["run-a", "run-b"].iter().enumerate() {
         s.start_run(&RunRow {
             id: run.to_string(),
@@ -139,7 +191,11 @@ fn sample_store(name: &str) -> PathBuf {
         })
         .unwrap();
     }
-    let rows = [("run-a", 0, "pump-1", times[0], 1.0), ("run-b", 0, "pump-1", times[1], 2.0), ("run-b", 1, "fan,\"x\"", times[2], 3.0)];
+    let rows = [
+        ("run-a", 0, "pump-1", times[0], 1.0),
+        ("run-b", 0, "pump-1", times[1], 2.0),
+        ("run-b", 1, "fan,\"x\"", times[2], 3.0),
+    ];
     for (run, seq, sensor, t, scale) in rows {
         let r = reading(sensor, scale);
         s.insert_reading(&NewReading {
@@ -148,7 +204,11 @@ fn sample_store(name: &str) -> PathBuf {
             step_id: Some("1.2"),
             loop_sensor: Some(sensor),
             time_utc: t,
-            pose: Pose2 { x_m: 1.5, y_m: 2.5, theta_rad: 0.0 },
+            pose: Pose2 {
+                x_m: 1.5,
+                y_m: 2.5,
+                theta_rad: 0.0,
+            },
             raw_payload: None,
             reading: &r,
         })
@@ -163,20 +223,46 @@ fn readings_as_table_csv_and_json_with_filters() {
     let st = store.to_str().unwrap();
     let r = rover(&["readings", "--store", st]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert_eq!(r.stdout.lines().count(), 4, "a header and three rows:\n{}", r.stdout);
-    assert!(r.stdout.contains("pump-1") && r.stdout.contains("m/s^2"), "{}", r.stdout);
+    assert_eq!(
+        r.stdout.lines().count(),
+        4,
+        "a header and three rows:\n{}",
+        r.stdout
+    );
+    assert!(
+        r.stdout.contains("pump-1") && r.stdout.contains("m/s^2"),
+        "{}",
+        r.stdout
+    );
 
     let r = rover(&["readings", "--csv", "--sensor", "pump-1", "--store", st]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let lines: Vec<&str> = r.stdout.lines().collect();
     assert_eq!(lines.len(), 3, "{}", r.stdout);
     assert!(lines[0].starts_with("id,run_id,seq,"));
-    assert!(lines[1].contains(",run-a,0,1.2,pump-1,") && lines[1].ends_with(",1 -1 1"), "{}", lines[1]);
+    assert!(
+        lines[1].contains(",run-a,0,1.2,pump-1,") && lines[1].ends_with(",1 -1 1"),
+        "{}",
+        lines[1]
+    );
 
-    let r = rover(&["readings", "--csv", "--run", "run-b", "--since", "2026-12-15T09:00:00+00:00", "--store", st]);
+    let r = rover(&[
+        "readings",
+        "--csv",
+        "--run",
+        "run-b",
+        "--since",
+        "2026-12-15T09:00:00+00:00",
+        "--store",
+        st,
+    ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(r.stdout.lines().count(), 2, "{}", r.stdout);
-    assert!(r.stdout.contains(",\"fan,\"\"x\"\"\","), "quoted: {}", r.stdout);
+    assert!(
+        r.stdout.contains(",\"fan,\"\"x\"\"\","),
+        "quoted: {}",
+        r.stdout
+    );
 
     let r = rover(&["readings", "--json", "--since", "2026-12-15", "--store", st]);
     assert_eq!(r.code, 0, "{}", r.stderr);
@@ -196,13 +282,21 @@ fn bad_arguments_are_usage_errors() {
     let st = store.to_str().unwrap();
     let r = rover(&["readings", "--since", "yesterday", "--store", st]);
     assert_eq!(r.code, 2);
-    assert!(r.stderr.contains("`yesterday` is not a time"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("`yesterday` is not a time"),
+        "{}",
+        r.stderr
+    );
     let r = rover(&["readings", "--csv", "--json", "--store", st]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let missing = store.with_file_name("none.sqlite");
     let r = rover(&["readings", "--store", missing.to_str().unwrap()]);
     assert_eq!(r.code, 2);
-    assert!(r.stderr.contains("none.sqlite") && r.stderr.contains("no readings store"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("none.sqlite") && r.stderr.contains("no readings store"),
+        "{}",
+        r.stderr
+    );
     assert!(!missing.exists(), "listing creates no store");
 }
 
@@ -210,7 +304,15 @@ fn bad_arguments_are_usage_errors() {
 fn plot_writes_a_png_of_the_expected_size() {
     let store = sample_store("plot");
     let png = store.with_file_name("pump-1.png");
-    let r = rover(&["readings", "plot", "pump-1", "--png", png.to_str().unwrap(), "--store", store.to_str().unwrap()]);
+    let r = rover(&[
+        "readings",
+        "plot",
+        "pump-1",
+        "--png",
+        png.to_str().unwrap(),
+        "--store",
+        store.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
@@ -218,24 +320,52 @@ fn plot_writes_a_png_of_the_expected_size() {
     let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
     let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
     assert_eq!((w, h), (1000, 600));
-    assert!(bytes.len() > 10_000, "axes, labels and a line: {} bytes", bytes.len());
+    assert!(
+        bytes.len() > 10_000,
+        "axes, labels and a line: {} bytes",
+        bytes.len()
+    );
 
-    let r = rover(&["readings", "plot", "pump-9", "--png", png.to_str().unwrap(), "--store", store.to_str().unwrap()]);
+    let r = rover(&[
+        "readings",
+        "plot",
+        "pump-9",
+        "--png",
+        png.to_str().unwrap(),
+        "--store",
+        store.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains("no readings of sensor `pump-9`"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("no readings of sensor `pump-9`"),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]
 fn a_corrupt_or_newer_store_is_named_and_left_alone() {
     let dir = temp_dir("badstore");
     let bad = dir.join("bad.sqlite");
-    let junk = b"not a database at all, but long enough to be mistaken for one........\n".repeat(30);
+    let junk =
+        b"not a database at all, but long enough to be mistaken for one........\n".repeat(30);
     std::fs::write(&bad, &junk).unwrap();
     let r = rover(&["readings", "--store", bad.to_str().unwrap()]);
     assert_eq!(r.code, 2);
-    assert!(r.stderr.contains("bad.sqlite") && r.stderr.contains("corrupt"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("bad.sqlite") && r.stderr.contains("corrupt"),
+        "{}",
+        r.stderr
+    );
     let runs = dir.join("runs");
-    let r = rover(&["exec", "missions/route.mis", "--out", runs.to_str().unwrap(), "--store", bad.to_str().unwrap()]);
+    let r = rover(&[
+        "exec",
+        "missions/route.mis",
+        "--out",
+        runs.to_str().unwrap(),
+        "--store",
+        bad.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("bad.sqlite"), "{}", r.stderr);
     assert!(!runs.exists(), "nothing ran");
@@ -244,9 +374,17 @@ fn a_corrupt_or_newer_store_is_named_and_left_alone() {
     let newer = dir.join("newer.sqlite");
     drop(Store::open(&newer).unwrap());
     let c = rusqlite::Connection::open(&newer).unwrap();
-    c.execute_batch(&format!("PRAGMA user_version = {}", rover::store::SCHEMA_VERSION + 1)).unwrap();
+    c.execute_batch(&format!(
+        "PRAGMA user_version = {}",
+        rover::store::SCHEMA_VERSION + 1
+    ))
+    .unwrap();
     drop(c);
     let r = rover(&["readings", "--store", newer.to_str().unwrap()]);
     assert_eq!(r.code, 2);
-    assert!(r.stderr.contains("newer.sqlite") && r.stderr.contains("newer than this rover"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("newer.sqlite") && r.stderr.contains("newer than this rover"),
+        "{}",
+        r.stderr
+    );
 }

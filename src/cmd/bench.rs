@@ -70,11 +70,18 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
                 progress: None,
                 truth_layout: Some(truth_layout),
             };
-            let report =
-                match run_loop::run(&checked, &source.text, &mut sim, &mut dir, None, &options, None) {
-                    Ok(r) => r,
-                    Err(e) => return usage(e),
-                };
+            let report = match run_loop::run(
+                &checked,
+                &source.text,
+                &mut sim,
+                &mut dir,
+                None,
+                &options,
+                None,
+            ) {
+                Ok(r) => r,
+                Err(e) => return usage(e),
+            };
             if report.outcome != RunOutcome::Succeeded {
                 worst = Outcome::Invalid;
             }

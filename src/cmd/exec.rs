@@ -2,7 +2,9 @@
 //! (the simulator, for now), run, print the summary, set the exit code.
 
 use crate::exec::context::{ReadingSink, SinkReading};
-use crate::exec::record::{KeptReading, Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash};
+use crate::exec::record::{
+    KeptReading, Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash,
+};
 use crate::exec::run::{Resume, RunOptions, reading_line, run};
 use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::map::Map;
@@ -121,7 +123,11 @@ pub fn exec(args: ExecArgs) -> Outcome {
         }
     };
     eprint_diags(&checked.warnings, Some(&source));
-    let store_path = match args.store.clone().map_or_else(crate::store::default_path, Ok) {
+    let store_path = match args
+        .store
+        .clone()
+        .map_or_else(crate::store::default_path, Ok)
+    {
         Ok(p) => p,
         Err(e) => return usage(e),
     };

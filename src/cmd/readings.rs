@@ -136,7 +136,9 @@ fn csv(readings: &[StoredReading]) -> String {
             r.sample_rate_hz.to_string(),
             r.values.len().to_string(),
             r.rms().to_string(),
-            r.raw_payload.as_ref().map_or(String::new(), |b| b.len().to_string()),
+            r.raw_payload
+                .as_ref()
+                .map_or(String::new(), |b| b.len().to_string()),
             // One field: the values separated by spaces.
             values.join(" "),
         ];
@@ -180,7 +182,9 @@ pub fn plot(sensor: &str, png: &Path, store: Option<&Path>) -> Outcome {
         }
     }
     if other > 0 {
-        eprintln!("note: {other} reading(s) of `{sensor}` in another unit or without values are not plotted");
+        eprintln!(
+            "note: {other} reading(s) of `{sensor}` in another unit or without values are not plotted"
+        );
     }
     let title = format!("{sensor}: the RMS of each reading");
     match draw(&points, &title, &format!("{quantity} ({unit}), RMS")) {
@@ -189,7 +193,9 @@ pub fn plot(sensor: &str, png: &Path, store: Option<&Path>) -> Outcome {
                 println!("{}: {} readings of {sensor}", png.display(), points.len());
                 Outcome::Ok
             }
-            Err(e) => super::exec::usage(format!("{}: {}", png.display(), crate::yaml::io_reason(&e))),
+            Err(e) => {
+                super::exec::usage(format!("{}: {}", png.display(), crate::yaml::io_reason(&e)))
+            }
         },
         Err(e) => super::exec::usage(format!("cannot draw the plot: {e}")),
     }
@@ -207,7 +213,11 @@ fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, Str
         .iter()
         .fold((i64::MAX, i64::MIN), |(a, b), &(t, _)| (a.min(t), b.max(t)));
     // A single reading (or all at one instant) gets a minute either side.
-    let (t0, t1) = if t1 - t0 < 1000 { (t0 - 60_000, t1 + 60_000) } else { (t0, t1) };
+    let (t0, t1) = if t1 - t0 < 1000 {
+        (t0 - 60_000, t1 + 60_000)
+    } else {
+        (t0, t1)
+    };
     let pad_t = (t1 - t0) / 20;
     let (v0, v1) = points
         .iter()
@@ -222,7 +232,11 @@ fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, Str
     };
     let label = move |ms: &i64| {
         let s = time::format_ms(*ms);
-        if span_ms < 86_400_000 { s[11..19].to_string() } else { format!("{} {}", &s[5..10], &s[11..16]) }
+        if span_ms < 86_400_000 {
+            s[11..19].to_string()
+        } else {
+            format!("{} {}", &s[5..10], &s[11..16])
+        }
     };
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
@@ -233,7 +247,10 @@ fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, Str
             .margin(20)
             .x_label_area_size(50)
             .y_label_area_size(80)
-            .build_cartesian_2d((t0 - pad_t)..(t1 + pad_t), (v0 - pad_v).max(0.0_f64.min(v0))..(v1 + pad_v))
+            .build_cartesian_2d(
+                (t0 - pad_t)..(t1 + pad_t),
+                (v0 - pad_v).max(0.0_f64.min(v0))..(v1 + pad_v),
+            )
             .map_err(|x| e(&x))?;
         chart
             .configure_mesh()
@@ -247,7 +264,10 @@ fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, Str
             .map_err(|x| e(&x))?;
         let blue = RGBColor(30, 90, 200);
         chart
-            .draw_series(LineSeries::new(points.iter().copied(), blue.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                blue.stroke_width(2),
+            ))
             .map_err(|x| e(&x))?;
         chart
             .draw_series(points.iter().map(|&p| Circle::new(p, 4, blue.filled())))

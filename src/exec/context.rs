@@ -445,7 +445,10 @@ impl ExecContext<'_> {
                 reading: &reading,
             };
             if let Err(e) = sink.keep(&r) {
-                let what = reading.sensor.as_deref().unwrap_or(&reading.reading.address);
+                let what = reading
+                    .sensor
+                    .as_deref()
+                    .unwrap_or(&reading.reading.address);
                 let reason = format!("the reading of {what} could not be stored: {e}");
                 record.sink_error = Some(reason.clone());
                 return Err(reason);

@@ -172,7 +172,9 @@ impl Checkpoint {
                 continue;
             };
             if step.contains('.') {
-                let Some(sensor) = k.loop_sensor else { continue };
+                let Some(sensor) = k.loop_sensor else {
+                    continue;
+                };
                 match self.visited_sensors.iter_mut().find(|(i, _)| *i == top) {
                     Some((_, v)) if v.contains(&sensor) => {}
                     Some((_, v)) => v.push(sensor),
@@ -317,10 +319,85 @@ pub fn text_hash(text: &str) -> u64 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    fn reading(sensor: &str) -> Reading {
+        Reading {
+            sensor: Some(sensor.into()),
+            sim_time_s: 1.0,
+            reading: BleReading {
+                address: format!("addr-{sensor}"),
+                rssi_dbm: -50.0,
+                quantity: "velocity_rms".into(),
+                unit: "mm/s".into(),
+                sample_rate_hz: 1.0,
+                values: vec![1.0],
+            },
+        }
+    }
+
+    fn kept(seq: u64, step: &str, sensor: &str) -> KeptReading {
+        KeptReading {
+            seq,
+            step_id: Some(step.into()),
+            loop_sensor: (step.contains('.')).then(|| sensor.to_string()),
+            reading: reading(sensor),
+        }
+    }
+
+    #[test]
+    fn absorb_takes_only_readings_after_the_checkpoint() {
+        let mut c = Checkpoint {
+            mission_file: "m.mis".into(),
+            mission_hash: 0,
+            finished_steps: vec![],
+            visited_sensors: vec![(1, vec!["a".into()])],
+            sim_time_s: 0.0,
+            estimated_pose: Pose2::default(),
+            true_pose: None,
+            distance_m: 0.0,
+            max_cross_track_error_m: 0.0,
+            readings: vec![reading("a")],
+            collisions: 0,
+            sensors_detected: vec![],
+            run_id: Some("r".into()),
+        };
+        // The store has the checkpoint's reading, two more in step 2's
+        // `for each sensor`, and one of a top-level `read ble` (step 3).
+        let taken = c.absorb(vec![
+            kept(2, "2.2", "c"),
+            kept(0, "2.2", "a"),
+            kept(1, "2.2", "b"),
+            kept(3, "3", "d"),
+            kept(5, "4.1", "gap"),
+        ]);
+        assert_eq!(taken, 3);
+        let sensors: Vec<_> = c
+            .readings
+            .iter()
+            .map(|r| r.sensor.clone().unwrap())
+            .collect();
+        assert_eq!(
+            sensors,
+            ["a", "b", "c", "d"],
+            "after a gap nothing is taken"
+        );
+        assert_eq!(
+            c.visited_sensors,
+            vec![(1, vec!["a".to_string(), "b".into(), "c".into()])]
+        );
+        assert_eq!(c.finished_steps, vec![2]);
+        assert_eq!(
+            c.absorb(vec![kept(1, "2.2", "b")]),
+            0,
+            "absorbing again changes nothing"
+        );
+    }
+
     #[test]
     fn civil_dates() {
-        assert_eq!(super::civil_from_days(0), (1970, 1, 1));
-        assert_eq!(super::civil_from_days(20_801), (2026, 12, 14));
-        assert_eq!(super::civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(20_801), (2026, 12, 14));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
     }
 }

@@ -204,13 +204,20 @@ pub struct OutboxEntry {
 /// `$XDG_DATA_HOME/rover/readings.sqlite`, else
 /// `~/.local/share/rover/readings.sqlite`.
 pub fn default_path() -> Result<PathBuf, String> {
-    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
     if let Some(d) = var("XDG_DATA_HOME").filter(|p| p.is_absolute()) {
         return Ok(d.join("rover/readings.sqlite"));
     }
     match var("HOME") {
         Some(h) => Ok(h.join(".local/share/rover/readings.sqlite")),
-        None => Err("neither XDG_DATA_HOME nor HOME is set: give the readings store with --store PATH".into()),
+        None => Err(
+            "neither XDG_DATA_HOME nor HOME is set: give the readings store with --store PATH"
+                .into(),
+        ),
     }
 }
 
@@ -220,7 +227,13 @@ pub fn reading_topic(sensor: Option<&str>, address: &str) -> String {
     let name: String = sensor
         .unwrap_or(address)
         .chars()
-        .map(|c| if matches!(c, '/' | '+' | '#') || c.is_control() { '_' } else { c })
+        .map(|c| {
+            if matches!(c, '/' | '+' | '#') || c.is_control() {
+                '_'
+            } else {
+                c
+            }
+        })
         .collect();
     format!("readings/{name}")
 }
@@ -231,10 +244,17 @@ impl Store {
     pub fn open(path: &Path) -> Result<Store, String> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| {
-                format!("{}: cannot create the store's folder: {}", path.display(), crate::yaml::io_reason(&e))
+                format!(
+                    "{}: cannot create the store's folder: {}",
+                    path.display(),
+                    crate::yaml::io_reason(&e)
+                )
             })?;
         }
-        Store::open_with(path, OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_CREATE)
+        Store::open_with(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_CREATE,
+        )
     }
 
     /// Open an existing store (`rover readings`): a missing file is an error.
@@ -250,7 +270,8 @@ impl Store {
 
     fn open_with(path: &Path, flags: OpenFlags) -> Result<Store, String> {
         let fail = |e: rusqlite::Error| describe(path, "cannot open", &e);
-        let conn = Connection::open_with_flags(path, flags | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(fail)?;
+        let conn = Connection::open_with_flags(path, flags | OpenFlags::SQLITE_OPEN_NO_MUTEX)
+            .map_err(fail)?;
         conn.busy_timeout(std::time::Duration::from_millis(BUSY_TIMEOUT_MS))
             .map_err(fail)?;
         let mut store = Store {
@@ -303,7 +324,11 @@ impl Store {
         if v == 0 {
             let tables: i64 = self
                 .conn
-                .query_row("SELECT count(*) FROM sqlite_master WHERE name NOT LIKE 'sqlite_%'", [], |r| r.get(0))
+                .query_row(
+                    "SELECT count(*) FROM sqlite_master WHERE name NOT LIKE 'sqlite_%'",
+                    [],
+                    |r| r.get(0),
+                )
                 .map_err(|e| self.err("cannot read the schema", &e))?;
             if tables > 0 {
                 return Err(format!(
@@ -330,12 +355,14 @@ impl Store {
             return Ok(());
         }
         for (i, sql) in MIGRATIONS.iter().enumerate().skip(v as usize) {
-            tx.execute_batch(sql)
-                .map_err(|e| describe(&path, &format!("migration to schema v{} failed", i + 1), &e))?;
+            tx.execute_batch(sql).map_err(|e| {
+                describe(&path, &format!("migration to schema v{} failed", i + 1), &e)
+            })?;
         }
         tx.pragma_update(None, "user_version", SCHEMA_VERSION)
             .map_err(|e| describe(&path, "cannot set the schema version", &e))?;
-        tx.commit().map_err(|e| describe(&path, "cannot commit the migration", &e))
+        tx.commit()
+            .map_err(|e| describe(&path, "cannot commit the migration", &e))
     }
 
     pub fn run(&self, id: &str) -> Result<Option<RunRow>, String> {
@@ -365,7 +392,11 @@ impl Store {
     /// Atomic, so two rovers sharing a store never share a run. Its id.
     pub fn create_run(&self, run: &RunRow) -> Result<String, String> {
         for n in 1..1000 {
-            let id = if n == 1 { run.id.clone() } else { format!("{}~{n}", run.id) };
+            let id = if n == 1 {
+                run.id.clone()
+            } else {
+                format!("{}~{n}", run.id)
+            };
             let r = self.conn.execute(
                 "INSERT INTO runs (id, mission, mission_file, run_dir, started_utc) VALUES (?1, ?2, ?3, ?4, ?5)",
                 params![id, run.mission, run.mission_file, run.run_dir, run.started_utc],
@@ -376,7 +407,11 @@ impl Store {
                 Err(e) => return Err(self.err("cannot record the run", &e)),
             }
         }
-        Err(format!("{}: a thousand runs are named {}", self.path.display(), run.id))
+        Err(format!(
+            "{}: a thousand runs are named {}",
+            self.path.display(),
+            run.id
+        ))
     }
 
     /// A run begins, or a resumed one goes on (its end is cleared).
@@ -386,7 +421,13 @@ impl Store {
                 "INSERT INTO runs (id, mission, mission_file, run_dir, started_utc)
                  VALUES (?1, ?2, ?3, ?4, ?5)
                  ON CONFLICT (id) DO UPDATE SET ended_utc = NULL, outcome = NULL, reason = NULL",
-                params![run.id, run.mission, run.mission_file, run.run_dir, run.started_utc],
+                params![
+                    run.id,
+                    run.mission,
+                    run.mission_file,
+                    run.run_dir,
+                    run.started_utc
+                ],
             )
             .map(|_| ())
             .map_err(|e| self.err("cannot record the run", &e))
@@ -408,7 +449,8 @@ impl Store {
             params![id, time::now_rfc3339(), outcome, reason],
         )
         .map_err(fail)?;
-        tx.execute("DELETE FROM steps WHERE run_id = ?1", [id]).map_err(fail)?;
+        tx.execute("DELETE FROM steps WHERE run_id = ?1", [id])
+            .map_err(fail)?;
         for s in steps {
             let status = serde_json::to_value(s.status)
                 .ok()
@@ -429,7 +471,8 @@ impl Store {
         let path = self.path.clone();
         let fail = |e: rusqlite::Error| describe(&path, "cannot store the reading", &e);
         let b = &r.reading.reading;
-        let values = serde_json::to_string(&b.values).map_err(|e| format!("{}: {e}", path.display()))?;
+        let values =
+            serde_json::to_string(&b.values).map_err(|e| format!("{}: {e}", path.display()))?;
         let tx = self.conn.transaction().map_err(fail)?;
         let added = tx
             .execute(
@@ -477,7 +520,12 @@ impl Store {
             "sample_rate_hz": b.sample_rate_hz,
             "values": b.values,
         });
-        enqueue_in(&tx, &reading_topic(r.reading.sensor.as_deref(), &b.address), &payload).map_err(fail)?;
+        enqueue_in(
+            &tx,
+            &reading_topic(r.reading.sensor.as_deref(), &b.address),
+            &payload,
+        )
+        .map_err(fail)?;
         tx.commit().map_err(fail)?;
         Ok(true)
     }
@@ -526,7 +574,8 @@ impl Store {
             .map_err(|e| self.err("cannot read the readings", &e))?;
         let mut out = Vec::new();
         for row in rows {
-            let (mut reading, values) = row.map_err(|e| self.err("cannot read the readings", &e))?;
+            let (mut reading, values) =
+                row.map_err(|e| self.err("cannot read the readings", &e))?;
             reading.values = serde_json::from_str(&values).map_err(|e| {
                 format!(
                     "{}: reading {} has values that are not a JSON list of numbers: {e}",
@@ -586,7 +635,11 @@ impl Store {
     }
 }
 
-fn enqueue_in(conn: &Connection, topic: &str, payload: &serde_json::Value) -> rusqlite::Result<i64> {
+fn enqueue_in(
+    conn: &Connection,
+    topic: &str,
+    payload: &serde_json::Value,
+) -> rusqlite::Result<i64> {
     conn.execute(
         "INSERT INTO outbox (topic, payload, created_utc) VALUES (?1, ?2, ?3)",
         params![topic, payload.to_string(), time::now_rfc3339()],
@@ -606,7 +659,9 @@ fn describe(path: &Path, what: &str, e: &rusqlite::Error) -> String {
             "{p}: {what}: the store is locked by another process (another rover?) for over {} s; let it finish or stop it, then run again",
             BUSY_TIMEOUT_MS / 1000
         ),
-        Some(ErrorCode::DiskFull) => format!("{p}: {what}: the disk is full; free space and run again (what is stored is kept)"),
+        Some(ErrorCode::DiskFull) => format!(
+            "{p}: {what}: the disk is full; free space and run again (what is stored is kept)"
+        ),
         Some(ErrorCode::ReadOnly) => format!("{p}: {what}: the file is read-only"),
         Some(ErrorCode::CannotOpen) => format!("{p}: {what}: cannot open the file ({e})"),
         _ => format!("{p}: {what}: {e}"),

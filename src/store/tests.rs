@@ -43,7 +43,11 @@ fn insert(s: &mut Store, run: &str, seq: u64, r: &Reading) -> bool {
         step_id: Some("1.2"),
         loop_sensor: r.sensor.as_deref(),
         time_utc: &time::now_rfc3339(),
-        pose: Pose2 { x_m: 1.0, y_m: 2.0, theta_rad: 0.5 },
+        pose: Pose2 {
+            x_m: 1.0,
+            y_m: 2.0,
+            theta_rad: 0.5,
+        },
         raw_payload: None,
         reading: r,
     })
@@ -55,13 +59,22 @@ fn a_new_store_is_at_the_latest_version_in_wal_mode() {
     let path = temp("new");
     let s = Store::open(&path).unwrap();
     assert_eq!(s.user_version().unwrap(), SCHEMA_VERSION);
-    let mode: String = s.conn.query_row("PRAGMA journal_mode", [], |r| r.get(0)).unwrap();
+    let mode: String = s
+        .conn
+        .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(mode, "wal");
-    let sync: i64 = s.conn.query_row("PRAGMA synchronous", [], |r| r.get(0)).unwrap();
+    let sync: i64 = s
+        .conn
+        .query_row("PRAGMA synchronous", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(sync, 2, "FULL");
     drop(s);
     // Opening again migrates nothing and keeps the version.
-    assert_eq!(Store::open(&path).unwrap().user_version().unwrap(), SCHEMA_VERSION);
+    assert_eq!(
+        Store::open(&path).unwrap().user_version().unwrap(),
+        SCHEMA_VERSION
+    );
 }
 
 #[test]
@@ -72,8 +85,14 @@ fn an_empty_v0_file_is_migrated() {
     assert_eq!(s.user_version().unwrap(), SCHEMA_VERSION);
     // A v0 database SQLite wrote (header, no tables) too.
     let path = temp("v0-sqlite");
-    Connection::open(&path).unwrap().execute_batch("PRAGMA user_version=0; VACUUM;").unwrap();
-    assert_eq!(Store::open(&path).unwrap().user_version().unwrap(), SCHEMA_VERSION);
+    Connection::open(&path)
+        .unwrap()
+        .execute_batch("PRAGMA user_version=0; VACUUM;")
+        .unwrap();
+    assert_eq!(
+        Store::open(&path).unwrap().user_version().unwrap(),
+        SCHEMA_VERSION
+    );
 }
 
 #[test]
@@ -84,7 +103,10 @@ fn a_store_newer_than_this_rover_is_refused_naming_the_file() {
         .execute_batch(&format!("PRAGMA user_version={}", SCHEMA_VERSION + 1))
         .unwrap();
     let e = Store::open(&path).err().unwrap();
-    assert!(e.contains(&path.display().to_string()) && e.contains("newer"), "{e}");
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("newer"),
+        "{e}"
+    );
     let v: i64 = Connection::open(&path)
         .unwrap()
         .query_row("PRAGMA user_version", [], |r| r.get(0))
@@ -95,14 +117,21 @@ fn a_store_newer_than_this_rover_is_refused_naming_the_file() {
 #[test]
 fn a_foreign_database_and_a_non_database_are_left_alone() {
     let path = temp("foreign");
-    Connection::open(&path).unwrap().execute_batch("CREATE TABLE t (x)").unwrap();
+    Connection::open(&path)
+        .unwrap()
+        .execute_batch("CREATE TABLE t (x)")
+        .unwrap();
     let e = Store::open(&path).err().unwrap();
     assert!(e.contains("not a rover readings store"), "{e}");
     let path = temp("garbage");
-    let junk = b"this is not sqlite, just some text that is long enough to have a header.......\n".repeat(20);
+    let junk = b"this is not sqlite, just some text that is long enough to have a header.......\n"
+        .repeat(20);
     std::fs::write(&path, &junk).unwrap();
     let e = Store::open(&path).err().unwrap();
-    assert!(e.contains(&path.display().to_string()) && e.contains("corrupt"), "{e}");
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("corrupt"),
+        "{e}"
+    );
     assert_eq!(std::fs::read(&path).unwrap(), junk, "never overwritten");
 }
 
@@ -112,7 +141,10 @@ fn a_reading_is_stored_once_per_run_and_seq_with_its_outbox_message() {
     s.start_run(&run_row("r1")).unwrap();
     let r = reading("pump-1");
     assert!(insert(&mut s, "r1", 0, &r));
-    assert!(!insert(&mut s, "r1", 0, &r), "the same (run, seq) again is a no-op");
+    assert!(
+        !insert(&mut s, "r1", 0, &r),
+        "the same (run, seq) again is a no-op"
+    );
     assert!(insert(&mut s, "r1", 1, &reading("pump-2")));
     let stored = s.run_readings("r1").unwrap();
     assert_eq!(stored.len(), 2);
@@ -129,7 +161,9 @@ fn a_reading_is_stored_once_per_run_and_seq_with_its_outbox_message() {
     assert!(s.mark_sent(pending[0].id).unwrap());
     assert!(!s.mark_sent(pending[0].id).unwrap());
     assert_eq!(s.pending(10).unwrap().len(), 1);
-    let id = s.enqueue("runs/r1", &serde_json::json!({"outcome": "succeeded"})).unwrap();
+    let id = s
+        .enqueue("runs/r1", &serde_json::json!({"outcome": "succeeded"}))
+        .unwrap();
     assert_eq!(s.pending(1).unwrap()[0].id, pending[1].id, "oldest first");
     assert_eq!(s.pending(10).unwrap().last().unwrap().id, id);
 }
@@ -151,7 +185,10 @@ fn a_reading_needs_its_run() {
         .err()
         .unwrap();
     assert!(e.contains("cannot store the reading"), "{e}");
-    assert!(s.pending(10).unwrap().is_empty(), "the transaction rolled back");
+    assert!(
+        s.pending(10).unwrap().is_empty(),
+        "the transaction rolled back"
+    );
 }
 
 #[test]
@@ -163,10 +200,34 @@ fn filters_and_run_end() {
     insert(&mut s, "r2", 0, &reading("pump-2"));
     let by = |f: Filter| s.readings(&f).unwrap().len();
     assert_eq!(by(Filter::default()), 2);
-    assert_eq!(by(Filter { sensor: Some("PUMP-1".into()), ..Default::default() }), 1);
-    assert_eq!(by(Filter { sensor: Some("aa:bb:cc:00:00:01".into()), ..Default::default() }), 2);
-    assert_eq!(by(Filter { run: Some("r2".into()), ..Default::default() }), 1);
-    assert_eq!(by(Filter { since_utc: Some("2999-01-01T00:00:00.000Z".into()), ..Default::default() }), 0);
+    assert_eq!(
+        by(Filter {
+            sensor: Some("PUMP-1".into()),
+            ..Default::default()
+        }),
+        1
+    );
+    assert_eq!(
+        by(Filter {
+            sensor: Some("aa:bb:cc:00:00:01".into()),
+            ..Default::default()
+        }),
+        2
+    );
+    assert_eq!(
+        by(Filter {
+            run: Some("r2".into()),
+            ..Default::default()
+        }),
+        1
+    );
+    assert_eq!(
+        by(Filter {
+            since_utc: Some("2999-01-01T00:00:00.000Z".into()),
+            ..Default::default()
+        }),
+        0
+    );
     let steps = vec![StepRecord {
         id: "1".into(),
         line: 8,
@@ -179,7 +240,12 @@ fn filters_and_run_end() {
     s.finish_run("r1", "succeeded", None, &steps).unwrap();
     let run = s.run("r1").unwrap().unwrap();
     assert_eq!(run.outcome.as_deref(), Some("succeeded"));
-    let n: i64 = s.conn.query_row("SELECT count(*) FROM steps WHERE run_id='r1'", [], |r| r.get(0)).unwrap();
+    let n: i64 = s
+        .conn
+        .query_row("SELECT count(*) FROM steps WHERE run_id='r1'", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
     assert_eq!(n, 1);
     // Resuming clears the end.
     s.start_run(&run_row("r1")).unwrap();

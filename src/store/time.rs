@@ -120,8 +120,14 @@ mod tests {
         let t = parse("2026-12-14T20:57:33.042Z").unwrap();
         assert_eq!(format_ms(t), "2026-12-14T20:57:33.042Z");
         assert_eq!(parse("2026-12-14T22:57:33.042+02:00").unwrap(), t);
-        assert_eq!(format_ms(parse("2026-12-14").unwrap()), "2026-12-14T00:00:00.000Z");
-        assert_eq!(format_ms(parse("2000-02-29T00:00:00Z").unwrap()), "2000-02-29T00:00:00.000Z");
+        assert_eq!(
+            format_ms(parse("2026-12-14").unwrap()),
+            "2026-12-14T00:00:00.000Z"
+        );
+        assert_eq!(
+            format_ms(parse("2000-02-29T00:00:00Z").unwrap()),
+            "2000-02-29T00:00:00.000Z"
+        );
         assert_eq!(parse("1970-01-01T00:00:00Z").unwrap(), 0);
     }
 
