@@ -264,8 +264,8 @@ pub fn exec(args: ExecArgs) -> Outcome {
     }
 }
 
-/// A resumed run's id in the store: the checkpoint's, or for a checkpoint
-/// from before the store, its folder's name.
+/// A run's id in the store: the checkpoint's when resuming, else (a new
+/// run, or a checkpoint from before the store) its folder's name.
 fn run_id_of(from_checkpoint: Option<&str>, dir: &Path) -> String {
     from_checkpoint.map(str::to_string).unwrap_or_else(|| {
         dir.file_name()
