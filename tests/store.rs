@@ -388,3 +388,91 @@ fn a_corrupt_or_newer_store_is_named_and_left_alone() {
         r.stderr
     );
 }
+
+/// Another process holds the store's write lock when a reading arrives:
+/// the run fails saying so (no panic), and resuming once the lock is gone
+/// reads every sensor.
+#[cfg(unix)]
+#[test]
+fn a_locked_store_fails_the_run_clearly_and_resume_recovers() {
+    use std::process::{Command, Stdio};
+    let out = temp_dir("locked");
+    let store = out.join("readings.sqlite");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rover"))
+        .args(["exec", "missions/known-sensors.mis", "--out"])
+        .arg(out.join("runs"))
+        .arg("--store")
+        .arg(&store)
+        .env("XDG_DATA_HOME", data_home())
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Once the run is recorded (before the robot moves), take the write lock.
+    let started = std::time::Instant::now();
+    let conn = loop {
+        assert!(
+            started.elapsed().as_secs() < 30,
+            "the run was never recorded"
+        );
+        if let Ok(c) = rusqlite::Connection::open(&store) {
+            let n: rusqlite::Result<i64> =
+                c.query_row("SELECT count(*) FROM runs", [], |r| r.get(0));
+            if n == Ok(1) {
+                c.execute_batch("BEGIN IMMEDIATE").unwrap();
+                break c;
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    let mut stdout = String::new();
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        stdout.push_str(&line);
+        stdout.push('\n');
+        if line.starts_with("mission ") {
+            break;
+        }
+    }
+    // The summary is out; let the run record its end.
+    conn.execute_batch("ROLLBACK").unwrap();
+    drop(conn);
+    for line in lines {
+        stdout.push_str(&line.unwrap());
+        stdout.push('\n');
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "{stdout}");
+    assert!(
+        !stdout.contains("stored reading"),
+        "nothing was stored: {stdout}"
+    );
+    let dir = run_dir(&out.join("runs"));
+    let rep = report(&dir);
+    assert_eq!(rep["outcome"], "failed");
+    let reason = rep["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("could not be stored")
+            && reason.contains("locked by another process")
+            && reason.contains("readings.sqlite"),
+        "{reason}"
+    );
+    assert_eq!(
+        rep["readings"].as_array().unwrap().len(),
+        0,
+        "an unstored reading is not counted"
+    );
+
+    let r = rover(&[
+        "exec",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--store",
+        store.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let all = readings_json(&store);
+    assert!(all.len() >= 4, "{all:?}");
+}
