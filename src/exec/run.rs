@@ -229,6 +229,7 @@ pub fn run(
     let mut max_position_error_m: Option<f64> = None;
     ctx.update_odometry();
 
+    let mut store_failed = false;
     let (outcome, reason) = loop {
         if options.interrupt.load(Ordering::SeqCst) {
             // Wheels first, then everything else.
@@ -276,6 +277,7 @@ pub fn run(
             if status == Status::Running {
                 tree.halt(&mut ctx);
             }
+            store_failed = true;
             break (Outcome::Failed, Some(reason));
         }
         if status != Status::Running {
@@ -391,7 +393,12 @@ pub fn run(
         bar.finish_and_clear();
     }
     let sim_time_s = sim_before + ctx.link.robot.now_s() - t0;
-    save_checkpoint(&mut ctx)?;
+    // After a store failure the last checkpoint stands: this tick's policy
+    // may have skipped the sensor whose reading was lost, and a resume must
+    // read it again.
+    if !store_failed {
+        save_checkpoint(&mut ctx)?;
+    }
     for s in &mut ctx.record.steps {
         if s.status == StepStatus::Running {
             s.status = StepStatus::NotStarted;
