@@ -124,6 +124,68 @@ pub struct Checkpoint {
     /// What the camera found before the checkpoint.
     #[serde(default)]
     pub sensors_detected: Vec<super::looking::DetectedSensor>,
+    /// The run's id in the readings store; a resumed run keeps it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_id: Option<String>,
+}
+
+/// A reading the readings store holds for this run: what
+/// [`Checkpoint::absorb`] needs to count it on resume.
+pub struct KeptReading {
+    pub seq: u64,
+    /// The step that read it (`2.2`).
+    pub step_id: Option<String>,
+    /// The `for each sensor` entry it was read for.
+    pub loop_sensor: Option<String>,
+    pub reading: Reading,
+}
+
+impl Checkpoint {
+    /// Take in the readings stored after this checkpoint was written (the
+    /// run was killed between a reading and the next checkpoint), so the
+    /// resumed run neither reads those sensors again nor numbers a new
+    /// reading like a stored one: a reading's `for each sensor` entry counts
+    /// as visited, and a top-level `read ble` step as finished. The store
+    /// commits each reading before the run counts it, so its readings of a
+    /// run extend the checkpoint's. Returns how many were taken in.
+    pub fn absorb(&mut self, mut kept: Vec<KeptReading>) -> usize {
+        kept.sort_by_key(|k| k.seq);
+        let mut taken = 0;
+        for k in kept {
+            let next = self.readings.len() as u64;
+            if k.seq < next {
+                continue;
+            }
+            if k.seq > next {
+                // A gap: a store that missed readings; numbering goes on from it.
+                break;
+            }
+            self.readings.push(k.reading);
+            taken += 1;
+            let Some(step) = k.step_id else { continue };
+            let Some(top) = step
+                .split('.')
+                .next()
+                .and_then(|s| s.parse::<usize>().ok())
+                .and_then(|n| n.checked_sub(1))
+            else {
+                continue;
+            };
+            if step.contains('.') {
+                let Some(sensor) = k.loop_sensor else {
+                    continue;
+                };
+                match self.visited_sensors.iter_mut().find(|(i, _)| *i == top) {
+                    Some((_, v)) if v.contains(&sensor) => {}
+                    Some((_, v)) => v.push(sensor),
+                    None => self.visited_sensors.push((top, vec![sensor])),
+                }
+            } else if !self.finished_steps.contains(&top) {
+                self.finished_steps.push(top);
+            }
+        }
+        taken
+    }
 }
 
 pub struct RunDir {
@@ -235,7 +297,7 @@ fn timestamp() -> String {
 }
 
 /// Howard Hinnant's days-to-civil algorithm.
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
+pub(crate) fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let z = z + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);
@@ -257,10 +319,85 @@ pub fn text_hash(text: &str) -> u64 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    fn reading(sensor: &str) -> Reading {
+        Reading {
+            sensor: Some(sensor.into()),
+            sim_time_s: 1.0,
+            reading: BleReading {
+                address: format!("addr-{sensor}"),
+                rssi_dbm: -50.0,
+                quantity: "velocity_rms".into(),
+                unit: "mm/s".into(),
+                sample_rate_hz: 1.0,
+                values: vec![1.0],
+            },
+        }
+    }
+
+    fn kept(seq: u64, step: &str, sensor: &str) -> KeptReading {
+        KeptReading {
+            seq,
+            step_id: Some(step.into()),
+            loop_sensor: (step.contains('.')).then(|| sensor.to_string()),
+            reading: reading(sensor),
+        }
+    }
+
+    #[test]
+    fn absorb_takes_only_readings_after_the_checkpoint() {
+        let mut c = Checkpoint {
+            mission_file: "m.mis".into(),
+            mission_hash: 0,
+            finished_steps: vec![],
+            visited_sensors: vec![(1, vec!["a".into()])],
+            sim_time_s: 0.0,
+            estimated_pose: Pose2::default(),
+            true_pose: None,
+            distance_m: 0.0,
+            max_cross_track_error_m: 0.0,
+            readings: vec![reading("a")],
+            collisions: 0,
+            sensors_detected: vec![],
+            run_id: Some("r".into()),
+        };
+        // The store has the checkpoint's reading, two more in step 2's
+        // `for each sensor`, and one of a top-level `read ble` (step 3).
+        let taken = c.absorb(vec![
+            kept(2, "2.2", "c"),
+            kept(0, "2.2", "a"),
+            kept(1, "2.2", "b"),
+            kept(3, "3", "d"),
+            kept(5, "4.1", "gap"),
+        ]);
+        assert_eq!(taken, 3);
+        let sensors: Vec<_> = c
+            .readings
+            .iter()
+            .map(|r| r.sensor.clone().unwrap())
+            .collect();
+        assert_eq!(
+            sensors,
+            ["a", "b", "c", "d"],
+            "after a gap nothing is taken"
+        );
+        assert_eq!(
+            c.visited_sensors,
+            vec![(1, vec!["a".to_string(), "b".into(), "c".into()])]
+        );
+        assert_eq!(c.finished_steps, vec![2]);
+        assert_eq!(
+            c.absorb(vec![kept(1, "2.2", "b")]),
+            0,
+            "absorbing again changes nothing"
+        );
+    }
+
     #[test]
     fn civil_dates() {
-        assert_eq!(super::civil_from_days(0), (1970, 1, 1));
-        assert_eq!(super::civil_from_days(20_801), (2026, 12, 14));
-        assert_eq!(super::civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(20_801), (2026, 12, 14));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
     }
 }
