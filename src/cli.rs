@@ -203,6 +203,53 @@ enum Command {
         #[command(subcommand)]
         command: LidarCommand,
     },
+    /// BLE sensors, for technicians: on the robot (BlueZ), or with --sim
+    /// on the simulator's radio.
+    Ble {
+        #[command(subcommand)]
+        command: BleCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum BleCommand {
+    /// List what advertises, and which of it the map bundle lists.
+    Scan {
+        /// How long to listen.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        #[command(flatten)]
+        radio: BleRadio,
+    },
+    /// Connect to a sensor the map bundle lists, read it and decode it.
+    Read {
+        address: String,
+        /// Print the reading (with its raw payload in hex) as JSON.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        radio: BleRadio,
+    },
+}
+
+#[derive(clap::Args)]
+struct BleRadio {
+    /// The map bundle whose places file lists the sensors and their kinds
+    /// (with --sim: the world's bundle unless given).
+    #[arg(long, value_name = "BUNDLE")]
+    map: Option<PathBuf>,
+    /// Use this simulated world's radio instead of the adapter.
+    #[arg(long, value_name = "WORLD")]
+    sim: Option<PathBuf>,
+    /// Where the simulated robot stands, X,Y in metres (default: the world's start).
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pose: Option<String>,
+}
+
+impl BleRadio {
+    fn radio(self) -> crate::cmd::ble::Radio {
+        crate::cmd::ble::radio(self.map.as_deref(), self.sim.as_deref(), self.pose)
+    }
 }
 
 #[derive(Subcommand)]
@@ -404,6 +451,17 @@ pub fn main() -> ExitCode {
         Command::Lidar {
             command: LidarCommand::Decode { file, csv },
         } => crate::cmd::lidar::decode(&file, csv),
+        Command::Ble {
+            command: BleCommand::Scan { seconds, radio },
+        } => crate::cmd::ble::scan(&radio.radio(), seconds),
+        Command::Ble {
+            command:
+                BleCommand::Read {
+                    address,
+                    json,
+                    radio,
+                },
+        } => crate::cmd::ble::read(&radio.radio(), &address, json),
         Command::Lidar {
             command:
                 LidarCommand::Scan {

@@ -5,6 +5,7 @@
 //! mission is checked against; `bundle` readies a map and its places for a
 //! robot; `plan` holds the path-search algorithms.
 
+pub mod ble;
 pub mod bt;
 pub mod bundle;
 pub mod cli;

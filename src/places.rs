@@ -13,8 +13,14 @@
 //!   hall: { polygon_m: [[0, 0], [10, 0], [10, 6], [0, 6]] }
 //! keepout:
 //!   panel: { polygon_m: [[0, 4.5], [1.2, 4.5], [1.2, 6], [0, 6]] }
+//! sensor_kinds:           # GATT place and payload layout (docs/ble.md)
+//!   acme-a3: { service_uuid: "…", characteristic_uuid: "…", sample: f32le, … }
 //! ```
+//!
+//! A sensor's optional `kind` names one of `sensor_kinds`; without one it is
+//! of rover's built-in `rover-vib-v1`.
 
+use crate::ble::kind::{DEFAULT_KIND, SensorKind};
 use crate::diagnostic::Diagnostic;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -30,6 +36,9 @@ pub struct Places {
     pub inventory: Vec<ListedSensor>,
     pub zones: BTreeMap<String, Zone>,
     pub keepout: BTreeMap<String, Zone>,
+    /// Sensor kinds beside the built-in `rover-vib-v1`.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub sensor_kinds: BTreeMap<String, SensorKind>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -53,6 +62,9 @@ pub struct KnownSensor {
     pub z_m: f64,
     #[serde(default)]
     pub description: String,
+    /// A `sensor_kinds` name; none: `rover-vib-v1`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
 }
 
 /// A sensor of the inventory: an address, and where it is only roughly.
@@ -70,6 +82,9 @@ pub struct ListedSensor {
     pub zone: Option<String>,
     #[serde(default)]
     pub description: String,
+    /// A `sensor_kinds` name; none: `rover-vib-v1`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -183,8 +198,49 @@ impl Places {
                 .any(|s| s.ble_address.eq_ignore_ascii_case(address))
     }
 
+    /// The kind called `name`: the built-in one or a `sensor_kinds` entry.
+    pub fn sensor_kind(&self, name: &str) -> Option<SensorKind> {
+        if name == DEFAULT_KIND {
+            return Some(SensorKind::default_kind());
+        }
+        self.sensor_kinds.get(name).cloned()
+    }
+
     fn validate(&self, path: &Path) -> Result<(), Diagnostic> {
         let bad = |m: String| Err(Diagnostic::file_error(path, m));
+        for (name, k) in &self.sensor_kinds {
+            if name == DEFAULT_KIND {
+                return bad(format!(
+                    "sensor kind `{name}` is rover's built-in kind; give yours another name"
+                ));
+            }
+            if let Err(e) = k.check() {
+                return bad(format!("sensor kind `{name}`: {e}"));
+            }
+        }
+        let kinds = self
+            .sensors
+            .iter()
+            .map(|s| (format!("sensor `{}`", s.id), &s.kind))
+            .chain(self.inventory.iter().enumerate().map(|(i, s)| {
+                let name = match &s.id {
+                    Some(id) => format!("inventory sensor `{id}`"),
+                    None => format!("inventory entry #{}", i + 1),
+                };
+                (name, &s.kind)
+            }));
+        for (who, kind) in kinds {
+            if let Some(k) = kind
+                && self.sensor_kind(k).is_none()
+            {
+                let mut known: Vec<&str> = self.sensor_kinds.keys().map(String::as_str).collect();
+                known.insert(0, DEFAULT_KIND);
+                return bad(format!(
+                    "{who} is of kind `{k}`, which `sensor_kinds` does not define (known: {})",
+                    known.join(", ")
+                ));
+            }
+        }
         for (name, p) in &self.places {
             if !(p.x_m.is_finite() && p.y_m.is_finite() && p.heading_deg.is_finite()) {
                 return bad(format!(

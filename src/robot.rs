@@ -62,6 +62,30 @@ pub struct BleReading {
     pub unit: String,
     pub sample_rate_hz: f64,
     pub values: Vec<f64>,
+    /// The payload as the sensor sent it (hex in JSON), for the store.
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "hex_bytes")]
+    pub raw: Option<Vec<u8>>,
+}
+
+/// `Option<Vec<u8>>` as a hex string.
+mod hex_bytes {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<Vec<u8>>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(b) => s.serialize_str(&crate::ble::kind::hex(b)),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<u8>>, D::Error> {
+        match Option::<String>::deserialize(d)? {
+            None => Ok(None),
+            Some(h) => crate::ble::kind::decode_hex(&h)
+                .map(Some)
+                .ok_or_else(|| serde::de::Error::custom("`raw` is not hex bytes")),
+        }
+    }
 }
 
 /// The state of a BLE read started with [`Robot::ble_start_read`].

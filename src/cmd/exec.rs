@@ -211,8 +211,30 @@ fn hardware(
             step.1
         )));
     }
-    crate::hw::robot::SerialRobot::open(&board, &lidar, camera, checked.robot.camera.frame_rate_hz)
-        .map_err(usage)
+    let robot = crate::hw::robot::SerialRobot::open(
+        &board,
+        &lidar,
+        camera,
+        checked.robot.camera.frame_rate_hz,
+    )
+    .map_err(usage)?;
+    // BLE only where the mission reads: opening it waits for BlueZ.
+    if !checked.plan.reads_ble() {
+        return Ok(robot.with_ble(Err(
+            "no BLE adapter: the mission has no `read ble`, so none was opened".into(),
+        )));
+    }
+    let directory = checked
+        .bundle
+        .as_ref()
+        .map(|b| crate::ble::Directory::from_places(&b.places))
+        .unwrap_or_default();
+    let link = crate::ble::bluez::BluezLink::open(directory)
+        .map(|l| Box::new(l) as Box<dyn crate::ble::BleLink>);
+    if let Err(why) = &link {
+        eprintln!("warning: {why}; `read ble` steps will fail");
+    }
+    Ok(robot.with_ble(link))
 }
 
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's
@@ -260,10 +282,15 @@ pub(super) fn simulator(
         camera_enabled,
         ..SimOptions::default()
     };
-    let sim = Sim::new(&world, &layout, &checked.robot, options).map_err(|e| {
+    let mut sim = Sim::new(&world, &layout, &checked.robot, options).map_err(|e| {
         eprintln!("error: {}: {e}", world_file.display());
         Outcome::Invalid
     })?;
+    // The simulated radio keeps the robot's policy: only the bundle's
+    // sensors, each in its kind's layout.
+    if let Some(bundle) = &checked.bundle {
+        sim.set_ble_directory(crate::ble::Directory::from_places(&bundle.places));
+    }
     Ok((sim, layout.grid))
 }
 

@@ -2,6 +2,7 @@
 //! the algorithms, and prints. `cli.rs` parses arguments and dispatches here.
 
 pub mod bench;
+pub mod ble;
 pub mod check;
 pub mod coverage;
 pub mod dataset;

@@ -11,6 +11,9 @@
 //! - [`Robot::health`]: the board silent for `BOARD_SILENCE` fails every
 //!   step (the robot cannot move safely); the lidar gone holds the robot
 //!   still for up to `LIDAR_HOLD`, then fails the steps until it is back.
+//! - BLE goes through the [`BleLink`] given with [`SerialRobot::with_ble`]
+//!   (BlueZ on the robot); without one, every read fails with the reason
+//!   it could not be opened (`no BLE adapter: …`).
 
 use super::board::driver::{Board, BoardError};
 use super::board::protocol::Request;
@@ -18,6 +21,7 @@ use super::camera::{CameraFeed, SimCameraLink};
 use super::port::{self, Address, Link};
 use super::scip::driver::{LinkStats, Urg, UrgError, UrgInfo};
 use super::scip::transport::Transport;
+use crate::ble::BleLink;
 use crate::robot::{BleAdvert, BlePoll, CameraFrame, EncoderTicks, Health, LaserScan, Robot};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
@@ -128,9 +132,17 @@ pub struct SerialRobot {
     parked: Option<Board>,
     camera: Option<CameraFeed>,
     bumps: u32,
+    /// The BLE link, or why there is none.
+    ble: Result<Box<dyn BleLink>, String>,
 }
 
 impl SerialRobot {
+    /// Read sensors through `link`; `Err(why)`: BLE reads fail with `why`.
+    pub fn with_ble(mut self, link: Result<Box<dyn BleLink>, String>) -> SerialRobot {
+        self.ble = link;
+        self
+    }
+
     /// Connects to both devices; any that is missing, busy, silent or not
     /// what it should be is an error before anything moves.
     pub fn open(
@@ -174,6 +186,7 @@ impl SerialRobot {
             parked: None,
             camera: camera.map(|c| CameraFeed::start(c, camera_rate_hz, start)),
             bumps: 0,
+            ble: Err("no BLE adapter: no BLE link was opened".into()),
         })
     }
 
@@ -384,13 +397,23 @@ impl Robot for SerialRobot {
     }
 
     fn ble_scan(&mut self) -> Vec<BleAdvert> {
-        Vec::new()
+        match &mut self.ble {
+            Ok(link) => link.scan(),
+            Err(_) => Vec::new(),
+        }
     }
 
-    fn ble_start_read(&mut self, _address: &str) {}
+    fn ble_start_read(&mut self, address: &str) {
+        if let Ok(link) = &mut self.ble {
+            link.start_read(address);
+        }
+    }
 
     fn ble_poll(&mut self) -> BlePoll {
-        BlePoll::Failed("BLE on the real robot is not available yet".into())
+        match &mut self.ble {
+            Ok(link) => link.poll(),
+            Err(why) => BlePoll::Failed(why.clone()),
+        }
     }
 
     fn health(&mut self) -> Health {

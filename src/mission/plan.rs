@@ -178,6 +178,16 @@ impl Plan {
         }
         walk(&self.steps)
     }
+
+    /// Whether any step reads a BLE sensor.
+    pub fn reads_ble(&self) -> bool {
+        fn walk(steps: &[PlanStep]) -> bool {
+            steps.iter().any(|s| {
+                matches!(s.action, Action::ReadBle { .. }) || s.action.body().into_iter().any(walk)
+            })
+        }
+        walk(&self.steps)
+    }
 }
 
 impl Action {

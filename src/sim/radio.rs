@@ -6,16 +6,25 @@
 //!   RSSI = `rssi_at_1m_dbm` − 10·`path_loss_exponent`·log10(d / 1 m) +
 //!   N(0, `rssi_noise_db`²) (log-distance path loss; rover's assumption:
 //!   −59 dBm at 1 m, exponent 2.2 indoors, σ 2 dB).
-//! - **Read**: [`Radio::start_read`] checks the address and the range at
+//! - **Read**: [`BleLink::start_read`] checks the address and the range at
 //!   once; otherwise the connection attempt takes U(`connect_min_s`,
 //!   `connect_max_s`) and fails with `noise.ble_connect_failure_probability`;
 //!   a connected read then takes U(`read_min_s`, `read_max_s`) and returns
 //!   the sensor's data series, unless the robot has left the range by then.
-//! - Failure reasons: `unknown address …`, `out of range (7.9 m > 5 m)`,
-//!   `connection failed`, `connection lost: out of range (…)`, and
-//!   `no read started`.
+//!   The series travels as a real sensor's would: encoded in its kind's
+//!   payload layout (the default `rover-vib-v1` unless the directory says
+//!   otherwise) and decoded by the same decoder as on the robot, so every
+//!   simulated read exercises it. The reading keeps the world's quantity
+//!   and unit: the world says what the simulated sensor measures.
+//! - With a [`Directory`] (the bundle's sensors) set, an address it does
+//!   not list is refused before any connection, as on the robot.
+//! - Failure reasons: `… is not a sensor the map bundle lists …`,
+//!   `unknown address …`, `out of range (7.9 m > 5 m)`,
+//!   `connection failed`, `connection lost: out of range (…)`, `bad
+//!   payload …`, and `no read started`.
 
-use crate::robot::{BleAdvert, BlePoll, BleReading};
+use crate::ble::{self, BleLink, Directory, Entry};
+use crate::robot::{BleAdvert, BlePoll};
 use crate::world::{SensorData, World};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -94,6 +103,7 @@ enum Read {
     Reading {
         beacon: usize,
         until_s: f64,
+        entry: Box<Entry>,
     },
     Over(BlePoll),
 }
@@ -105,10 +115,15 @@ pub(crate) struct Radio {
     failure_probability: f64,
     rng: StdRng,
     read: Read,
+    /// The robot's time and position, as of the last tick.
+    at: (f64, f64, f64),
+    /// The addresses it may connect to; `None`: every world sensor.
+    directory: Option<Directory>,
 }
 
 impl Radio {
-    pub fn new(world: &World, params: &RadioParams, seed: u64) -> Radio {
+    /// The radio of `world`, the robot at `(now_s, x_m, y_m)`.
+    pub fn new(world: &World, params: &RadioParams, seed: u64, at: (f64, f64, f64)) -> Radio {
         Radio {
             params: params.clone(),
             beacons: world
@@ -125,7 +140,23 @@ impl Radio {
             failure_probability: world.noise.ble_connect_failure_probability,
             rng: StdRng::seed_from_u64(seed),
             read: Read::Idle,
+            at,
+            directory: None,
         }
+    }
+
+    /// Connect only to the addresses `directory` lists, read in their kinds.
+    pub fn set_directory(&mut self, directory: Directory) {
+        self.directory = Some(directory);
+    }
+
+    /// The directory entry of a world sensor: its kind, or the default.
+    fn entry(&self, beacon: usize) -> Entry {
+        let address = &self.beacons[beacon].address;
+        self.directory
+            .as_ref()
+            .and_then(|d| d.lookup(address).cloned())
+            .unwrap_or_else(|| Directory::of_addresses([address.as_str()]).entries()[0].clone())
     }
 
     fn distance(&self, i: usize, x: f64, y: f64) -> f64 {
@@ -144,7 +175,7 @@ impl Radio {
         format!("out of range ({d:.1} m > {range_m} m)")
     }
 
-    pub fn scan(&mut self, x: f64, y: f64) -> Vec<BleAdvert> {
+    fn scan_at(&mut self, x: f64, y: f64) -> Vec<BleAdvert> {
         let mut heard = Vec::new();
         for i in 0..self.beacons.len() {
             let d = self.distance(i, x, y);
@@ -159,7 +190,13 @@ impl Radio {
         heard
     }
 
-    pub fn start_read(&mut self, address: &str, now_s: f64, x: f64, y: f64) {
+    fn start_read_at(&mut self, address: &str, now_s: f64, x: f64, y: f64) {
+        if let Some(d) = &self.directory
+            && let Some(why) = ble::refusal(d, address)
+        {
+            self.read = Read::Over(BlePoll::Failed(why));
+            return;
+        }
         let Some(beacon) = self
             .beacons
             .iter()
@@ -184,8 +221,12 @@ impl Radio {
         };
     }
 
-    /// Move a read on to `now_s`, the robot at `(x, y)`.
+    /// Move the radio on to `now_s`, the robot at `(x, y)`.
     pub fn tick(&mut self, now_s: f64, x: f64, y: f64) {
+        self.at = (now_s, x, y);
+        if !self.pending() {
+            return;
+        }
         match self.read {
             Read::Connecting {
                 beacon,
@@ -200,25 +241,33 @@ impl Radio {
                     Read::Reading {
                         beacon,
                         until_s: until_s + took,
+                        entry: Box::new(self.entry(beacon)),
                     }
                 };
             }
-            Read::Reading { beacon, until_s } if now_s >= until_s => {
+            Read::Reading {
+                beacon,
+                until_s,
+                ref entry,
+            } if now_s >= until_s => {
                 let d = self.distance(beacon, x, y);
                 let b = &self.beacons[beacon];
                 self.read = if d > b.range_m {
                     let reason = Self::out_of_range(d, b.range_m);
                     Read::Over(BlePoll::Failed(format!("connection lost: {reason}")))
                 } else {
-                    let (address, data) = (b.address.clone(), b.data.clone());
-                    Read::Over(BlePoll::Done(BleReading {
-                        address,
-                        rssi_dbm: self.rssi(d),
-                        quantity: data.quantity,
-                        unit: data.unit,
-                        sample_rate_hz: data.sample_rate_hz,
-                        values: data.values,
-                    }))
+                    let data = b.data.clone();
+                    let mut entry = (**entry).clone();
+                    entry.kind.quantity = data.quantity;
+                    entry.kind.unit = data.unit;
+                    let rssi_dbm = self.rssi(d);
+                    let result = ble::kind::encode(&entry.kind, data.sample_rate_hz, &data.values)
+                        .map_err(|e| format!("the simulated sensor cannot send its data: {e}"))
+                        .and_then(|raw| ble::reading(&entry, rssi_dbm, raw));
+                    Read::Over(match result {
+                        Ok(reading) => BlePoll::Done(reading),
+                        Err(e) => BlePoll::Failed(e),
+                    })
                 };
             }
             _ => {}
@@ -228,8 +277,20 @@ impl Radio {
     pub fn pending(&self) -> bool {
         matches!(self.read, Read::Connecting { .. } | Read::Reading { .. })
     }
+}
 
-    pub fn poll(&self) -> BlePoll {
+impl BleLink for Radio {
+    fn scan(&mut self) -> Vec<BleAdvert> {
+        let (_, x, y) = self.at;
+        self.scan_at(x, y)
+    }
+
+    fn start_read(&mut self, address: &str) {
+        let (now_s, x, y) = self.at;
+        self.start_read_at(address, now_s, x, y);
+    }
+
+    fn poll(&mut self) -> BlePoll {
         match &self.read {
             Read::Idle => BlePoll::Failed("no read started".into()),
             Read::Connecting { .. } | Read::Reading { .. } => BlePoll::Pending,

@@ -30,6 +30,7 @@ use super::options::SimOptions;
 use super::radio::Radio;
 use super::scene::{Contact, Scene};
 use super::validate;
+use crate::ble::BleLink;
 use crate::map::Map;
 use crate::profile::RobotProfile;
 use crate::robot::{BleAdvert, BlePoll, CameraFrame, EncoderTicks, LaserScan, Pose2, Robot};
@@ -147,9 +148,15 @@ impl Sim {
             lidar,
             camera,
             camera_model,
-            radio: Radio::new(world, &options.radio, radio_seed),
+            radio: Radio::new(world, &options.radio, radio_seed, (t0, pose.x_m, pose.y_m)),
             slip_rng: StdRng::seed_from_u64(slip_seed),
         })
+    }
+
+    /// Let the radio connect only to `directory`'s addresses (the map
+    /// bundle's sensors), each read in its kind's layout.
+    pub fn set_ble_directory(&mut self, directory: crate::ble::Directory) {
+        self.radio.set_directory(directory);
     }
 
     /// A still frame from `pose` as camera frame `index` would look, with
@@ -220,9 +227,7 @@ impl Sim {
         if let Some(camera) = &mut self.camera {
             camera.tick(now, self.pose);
         }
-        if self.radio.pending() {
-            self.radio.tick(now, self.pose.x_m, self.pose.y_m);
-        }
+        self.radio.tick(now, self.pose.x_m, self.pose.y_m);
     }
 }
 
@@ -287,13 +292,11 @@ impl Robot for Sim {
     }
 
     fn ble_scan(&mut self) -> Vec<BleAdvert> {
-        self.radio.scan(self.pose.x_m, self.pose.y_m)
+        self.radio.scan()
     }
 
     fn ble_start_read(&mut self, address: &str) {
-        let now = self.now_s();
-        self.radio
-            .start_read(address, now, self.pose.x_m, self.pose.y_m);
+        self.radio.start_read(address);
     }
 
     fn ble_poll(&mut self) -> BlePoll {
