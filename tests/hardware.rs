@@ -533,3 +533,36 @@ fn the_route_through_the_serial_drivers_ends_as_in_process_despite_faults() {
     assert!(log.contains("holding still"), "{log}");
     assert!(log.contains("resumed"), "{log}");
 }
+
+/// On the serial robot BLE goes through BlueZ; this machine and CI have no
+/// D-Bus system bus or adapter, so rover warns and the read fails with
+/// the reason, while the mission's policy decides the rest.
+#[test]
+fn without_a_ble_adapter_the_serial_robots_read_fails_with_the_reason() {
+    let _g = serial();
+    let dir = std::env::temp_dir().join(format!("rover-hw-ble-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for d in ["maps", "missions"] {
+        std::fs::create_dir_all(dir.join(d)).unwrap();
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in ["plant.yaml", "plant.pgm", "plant.places.yaml"] {
+        std::fs::copy(root.join("maps").join(f), dir.join("maps").join(f)).unwrap();
+    }
+    let mission = dir.join("missions/ble.mis");
+    std::fs::write(
+        &mission,
+        "mission \"ble\" {\n  map \"../maps/plant.yaml\"\n  read ble of sensor \"pump-1\" timeout 5 s\n}\n",
+    )
+    .unwrap();
+    let dev = Device::start("ble", &[]);
+    let out = dev.exec(&mission.display().to_string()).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(stderr.contains("warning: no BLE adapter"), "{stderr}");
+    let r = report(&dev.dir);
+    let reason = r["steps"][0]["reason"].to_string();
+    assert!(reason.contains("no BLE adapter: "), "{r}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

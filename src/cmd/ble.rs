@@ -31,7 +31,7 @@ fn fail(code: Outcome, msg: impl std::fmt::Display) -> Outcome {
 }
 
 enum Link {
-    Real(ble::bluez::BluezLink),
+    Real(Box<ble::bluez::BluezLink>),
     Sim(Box<crate::sim::Sim>),
 }
 
@@ -103,10 +103,10 @@ fn open(radio: &Radio) -> Result<(Directory, Option<PathBuf>, Link), Outcome> {
             s.set_ble_directory(directory.clone());
             Link::Sim(s)
         }
-        None => Link::Real(
+        None => Link::Real(Box::new(
             ble::bluez::BluezLink::open(directory.clone())
                 .map_err(|why| fail(Outcome::IoError, format!("{why} (`rover ble` needs BlueZ and a Bluetooth adapter; --sim WORLD uses the simulator's radio)")))?,
-        ),
+        )),
     };
     Ok((directory, places_file, link))
 }
