@@ -540,7 +540,7 @@ fn the_route_through_the_serial_drivers_ends_as_in_process_despite_faults() {
 #[test]
 fn without_a_ble_adapter_the_serial_robots_read_fails_with_the_reason() {
     let _g = serial();
-    let dir = std::env::temp_dir().join(format!("rover-hw-ble-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("rover-hw-ble-mission-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     for d in ["maps", "missions"] {
         std::fs::create_dir_all(dir.join(d)).unwrap();
