@@ -39,6 +39,7 @@ fn store_readings(c: &mut Criterion) {
             sample_rate_hz: 1.0,
             // A 1 s block at 1 kHz: a raw vibration reading's size.
             values: (0..1000).map(|i| f64::from(i).sin()).collect(),
+            raw: None,
         },
     };
     let mut seq = 0;

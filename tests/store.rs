@@ -165,6 +165,7 @@ fn reading(sensor: &str, scale: f64) -> Reading {
             unit: "m/s^2".into(),
             sample_rate_hz: 1000.0,
             values: vec![scale, -scale, scale],
+            raw: None,
         },
     }
 }

@@ -332,6 +332,7 @@ mod tests {
                 unit: "mm/s".into(),
                 sample_rate_hz: 1.0,
                 values: vec![1.0],
+                raw: None,
             },
         }
     }

@@ -161,6 +161,7 @@ impl StoredReading {
                 unit: self.unit.clone(),
                 sample_rate_hz: self.sample_rate_hz,
                 values: self.values.clone(),
+                raw: self.raw_payload.clone(),
             },
         }
     }

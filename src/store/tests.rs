@@ -32,6 +32,7 @@ fn reading(sensor: &str) -> Reading {
             unit: "m/s^2".into(),
             sample_rate_hz: 1000.0,
             values: vec![3.0, -4.0],
+            raw: None,
         },
     }
 }
