@@ -326,7 +326,8 @@ fn exec_without_a_world_is_a_clear_usage_error() {
     .unwrap();
     let r = rover_in(&dir, &["exec", "missions/m.mis"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("not available yet"), "{}", r.stderr);
+    assert!(r.stderr.contains("has no simulated world"), "{}", r.stderr);
+    assert!(r.stderr.contains("--robot serial:PORT"), "{}", r.stderr);
     let r = rover(&["exec", "tests/bad/unknown-place.mis"]);
     assert_eq!(r.code, 1, "an invalid mission is not run");
 }

@@ -432,7 +432,7 @@ pub(super) fn simulator(
             let w = world_path(&bundle.path);
             if !w.is_file() {
                 return Err(usage(format!(
-                    "{} has no simulated world ({}), and the serial hardware robot is not available yet; pass --sim WORLD",
+                    "{} has no simulated world ({}); pass --sim WORLD, or --robot serial:PORT --lidar scip:PORT for the real robot",
                     bundle.path.display(),
                     w.display()
                 )));
@@ -441,7 +441,7 @@ pub(super) fn simulator(
         }
         (None, None) => {
             return Err(usage(format!(
-                "{}: the mission has no map bundle, so no world to simulate, and the serial hardware robot is not available yet; pass --sim WORLD",
+                "{}: the mission has no map bundle, so no world to simulate; pass --sim WORLD, or --robot serial:PORT --lidar scip:PORT for the real robot",
                 mission_path.display()
             )));
         }
