@@ -29,24 +29,29 @@ fn acknowledged(line: &str) -> Option<(u64, String)> {
     Some((n.parse().ok()?, rest.split_whitespace().next()?.to_string()))
 }
 
-/// Run known-sensors.mis, SIGKILL it right after its `kill_after`-th
-/// acknowledged reading, resume it; check the store at each stage.
-/// Returns (acknowledged, stored at the kill).
-fn kill_and_resume(name: &str, kill_after: usize) -> (usize, usize) {
+/// `rover exec missions/known-sensors.mis` into `out`, with `store`; stdout piped.
+fn spawn_known_sensors(out: &std::path::Path, store: &std::path::Path) -> std::process::Child {
     use std::process::{Command, Stdio};
-    let out = temp_dir(name);
-    let store = out.join("readings.sqlite");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rover"))
+    Command::new(env!("CARGO_BIN_EXE_rover"))
         .args(["exec", "missions/known-sensors.mis", "--out"])
         .arg(out.join("runs"))
         .arg("--store")
-        .arg(&store)
+        .arg(store)
         .env("XDG_DATA_HOME", data_home())
         .current_dir(root())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
-        .unwrap();
+        .unwrap()
+}
+
+/// Run known-sensors.mis, SIGKILL it right after its `kill_after`-th
+/// acknowledged reading, resume it; check the store at each stage.
+/// Returns (acknowledged, stored at the kill).
+fn kill_and_resume(name: &str, kill_after: usize) -> (usize, usize) {
+    let out = temp_dir(name);
+    let store = out.join("readings.sqlite");
+    let mut child = spawn_known_sensors(&out, &store);
     let mut acked = Vec::new();
     let stdout = child.stdout.take().unwrap();
     for line in std::io::BufReader::new(stdout).lines() {
@@ -396,20 +401,9 @@ fn a_corrupt_or_newer_store_is_named_and_left_alone() {
 #[cfg(unix)]
 #[test]
 fn a_locked_store_fails_the_run_clearly_and_resume_recovers() {
-    use std::process::{Command, Stdio};
     let out = temp_dir("locked");
     let store = out.join("readings.sqlite");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rover"))
-        .args(["exec", "missions/known-sensors.mis", "--out"])
-        .arg(out.join("runs"))
-        .arg("--store")
-        .arg(&store)
-        .env("XDG_DATA_HOME", data_home())
-        .current_dir(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_known_sensors(&out, &store);
     // Once the run is recorded (before the robot moves), take the write lock.
     let started = std::time::Instant::now();
     let conn = loop {
