@@ -20,6 +20,7 @@ pub mod localize;
 pub mod map;
 pub mod mission;
 pub mod modules;
+pub mod mqtt;
 pub mod places;
 pub mod plan;
 pub mod profile;

@@ -225,9 +225,13 @@ pub fn default_path() -> Result<PathBuf, String> {
 /// The outbox topic of a reading, below the publisher's prefix: MQTT's
 /// wildcards and level separator in a name become `_`.
 pub fn reading_topic(sensor: Option<&str>, address: &str) -> String {
-    let name: String = sensor
-        .unwrap_or(address)
-        .chars()
+    format!("readings/{}", topic_level(sensor.unwrap_or(address)))
+}
+
+/// A name as one MQTT topic level: the wildcards and the level separator
+/// become `_`, so no sensor, run or step name can reach another topic.
+pub fn topic_level(name: &str) -> String {
+    name.chars()
         .map(|c| {
             if matches!(c, '/' | '+' | '#') || c.is_control() {
                 '_'
@@ -235,8 +239,7 @@ pub fn reading_topic(sensor: Option<&str>, address: &str) -> String {
                 c
             }
         })
-        .collect();
-    format!("readings/{name}")
+        .collect()
 }
 
 impl Store {
@@ -622,6 +625,39 @@ impl Store {
             })
             .map_err(fail)?;
         rows.collect::<Result<_, _>>().map_err(fail)
+    }
+
+    /// Up to `limit` unsent messages with ids above `after`, oldest first:
+    /// the publisher's next batch while earlier ones await their PUBACK.
+    pub fn pending_after(&self, after: i64, limit: usize) -> Result<Vec<OutboxEntry>, String> {
+        let fail = |e: rusqlite::Error| self.err("cannot read the outbox", &e);
+        let mut stmt = self
+            .conn
+            .prepare("SELECT id, topic, payload, created_utc FROM outbox WHERE sent_utc IS NULL AND id > ?1 ORDER BY id LIMIT ?2")
+            .map_err(fail)?;
+        let rows = stmt
+            .query_map(params![after, limit.min(i64::MAX as usize) as i64], |r| {
+                Ok(OutboxEntry {
+                    id: r.get(0)?,
+                    topic: r.get(1)?,
+                    payload: r.get(2)?,
+                    created_utc: r.get(3)?,
+                })
+            })
+            .map_err(fail)?;
+        rows.collect::<Result<_, _>>().map_err(fail)
+    }
+
+    /// How many messages await the broker.
+    pub fn pending_count(&self) -> Result<u64, String> {
+        self.conn
+            .query_row(
+                "SELECT COUNT(*) FROM outbox WHERE sent_utc IS NULL",
+                [],
+                |r| r.get::<_, i64>(0),
+            )
+            .map(|n| n.max(0) as u64)
+            .map_err(|e| self.err("cannot read the outbox", &e))
     }
 
     /// The broker has the message; `false` when it was already marked (or no such id).
