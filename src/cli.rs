@@ -80,6 +80,34 @@ enum Command {
         /// $XDG_DATA_HOME/rover/readings.sqlite, else ~/.local/share/rover/readings.sqlite.
         #[arg(long, value_name = "PATH")]
         store: Option<PathBuf>,
+        /// Publish readings and run and step status at QoS 1 to the
+        /// plant's broker, mqtt://HOST:PORT/PREFIX (README: Fleet: MQTT).
+        /// Messages wait in the store's outbox while it is unreachable.
+        #[arg(long, value_name = "mqtt://HOST:PORT/PREFIX")]
+        publish: Option<String>,
+        /// The broker's credentials: a YAML file with `username:` and
+        /// `password:` (else ROVER_MQTT_USERNAME / ROVER_MQTT_PASSWORD).
+        #[arg(long, value_name = "PATH", requires = "publish")]
+        mqtt_config: Option<PathBuf>,
+    },
+    /// Send the store's outbox (messages left unsent by `exec --publish`)
+    /// to the broker. Exit 0 when all are sent, 1 when some remain.
+    Publish {
+        /// Flush the pending messages (the only mode for now).
+        #[arg(long, required = true)]
+        pending: bool,
+        /// The broker: mqtt://HOST:PORT/PREFIX.
+        #[arg(long, value_name = "mqtt://HOST:PORT/PREFIX")]
+        publish: String,
+        /// The broker's credentials, as for `rover exec --mqtt-config`.
+        #[arg(long, value_name = "PATH")]
+        mqtt_config: Option<PathBuf>,
+        /// The readings store (default as for `rover exec`).
+        #[arg(long, value_name = "PATH")]
+        store: Option<PathBuf>,
+        /// Give up after this many seconds, leaving the rest pending.
+        #[arg(long, value_name = "SECONDS", default_value_t = 10)]
+        wait: u64,
     },
     /// The readings store: list readings (a table, or --csv / --json), or
     /// `plot` a sensor's trend.
@@ -734,6 +762,8 @@ pub fn main() -> ExitCode {
             camera,
             depth,
             store,
+            publish,
+            mqtt_config,
         } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
@@ -746,6 +776,20 @@ pub fn main() -> ExitCode {
             camera,
             depth,
             store,
+            publish,
+            mqtt_config,
+        }),
+        Command::Publish {
+            pending: _,
+            publish,
+            mqtt_config,
+            store,
+            wait,
+        } => crate::cmd::publish::pending(crate::cmd::publish::PendingArgs {
+            publish,
+            mqtt_config,
+            store,
+            wait_s: wait,
         }),
         Command::Readings {
             command: Some(ReadingsCommand::Plot { sensor, png, store }),

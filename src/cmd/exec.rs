@@ -35,6 +35,10 @@ pub struct ExecArgs {
     pub depth: Option<String>,
     /// The readings store; default [`crate::store::default_path`].
     pub store: Option<PathBuf>,
+    /// `mqtt://HOST:PORT/PREFIX`: publish the outbox to the plant's broker.
+    pub publish: Option<String>,
+    /// A YAML file with the broker's `username` and `password`.
+    pub mqtt_config: Option<PathBuf>,
 }
 
 /// Each reading into the store, then a line on stdout: a printed
@@ -227,9 +231,30 @@ pub fn exec(args: ExecArgs) -> Outcome {
     if let Err(e) = began {
         return usage(format!("readings store: {e}"));
     }
+    queue_status(
+        &store,
+        &started.id,
+        &run_status(&started, "started", None, None),
+    );
+    // A bad URL or config does not stop the mission: the messages wait in
+    // the outbox for `rover publish --pending`.
+    let publisher = match args
+        .publish
+        .as_deref()
+        .map(|u| crate::cmd::publish::broker(u, args.mqtt_config.as_deref()))
+    {
+        None => None,
+        Some(Ok(b)) => Some((crate::mqtt::Publisher::start(&store_path, b.clone()), b)),
+        Some(Err(e)) => {
+            eprintln!(
+                "warning: {e}; nothing is published, the messages wait in the store's outbox"
+            );
+            None
+        }
+    };
     let mut sink = StoreSink {
         store,
-        run_id: started.id,
+        run_id: started.id.clone(),
         progress: progress.clone(),
     };
     let run_options = RunOptions {
@@ -248,7 +273,10 @@ pub fn exec(args: ExecArgs) -> Outcome {
         Some(&mut sink),
     ) {
         Ok(r) => r,
-        Err(e) => return usage(format!("{}: {e}", run_dir.path.display())),
+        Err(e) => {
+            finish_publishing(publisher);
+            return usage(format!("{}: {e}", run_dir.path.display()));
+        }
     };
     print!("{}", summary(&report, &run_dir.path));
     let outcome = serde_json::to_value(report.outcome)
@@ -263,11 +291,75 @@ pub fn exec(args: ExecArgs) -> Outcome {
     ) {
         // The readings are stored; only the run's end is not.
         eprintln!("error: readings store: {e}");
+        finish_publishing(publisher);
         return Outcome::IoError;
     }
+    // Step outcomes at the run's end (the store records them then too),
+    // then the run's own end, so a subscriber sees the steps first.
+    for step in &report.steps {
+        let topic = format!(
+            "runs/{}/steps/{}",
+            crate::store::topic_level(&sink.run_id),
+            crate::store::topic_level(&step.id)
+        );
+        let payload = serde_json::json!({
+            "run_id": sink.run_id,
+            "step_id": step.id,
+            "line": step.line,
+            "text": step.text,
+            "status": step.status,
+            "reason": step.reason,
+            "runs": step.runs,
+        });
+        if let Err(e) = sink.store.enqueue(&topic, &payload) {
+            eprintln!("warning: readings store: {e}");
+            break;
+        }
+    }
+    queue_status(
+        &sink.store,
+        &sink.run_id,
+        &run_status(&started, "ended", Some(&outcome), report.reason.as_deref()),
+    );
+    finish_publishing(publisher);
     match report.outcome {
         RunOutcome::Succeeded => Outcome::Ok,
         _ => Outcome::Invalid,
+    }
+}
+
+/// A run's status message (`runs/<run>/status`).
+fn run_status(
+    run: &RunRow,
+    state: &str,
+    outcome: Option<&str>,
+    reason: Option<&str>,
+) -> serde_json::Value {
+    serde_json::json!({
+        "run_id": run.id,
+        "mission": run.mission,
+        "state": state,
+        "outcome": outcome,
+        "reason": reason,
+        "started_utc": run.started_utc,
+        "time_utc": crate::store::time::now_rfc3339(),
+    })
+}
+
+/// Queue a run's status for the broker; a failure is a warning, since the
+/// run itself is recorded in the store.
+fn queue_status(store: &Store, run_id: &str, payload: &serde_json::Value) {
+    let topic = format!("runs/{}/status", crate::store::topic_level(run_id));
+    if let Err(e) = store.enqueue(&topic, payload) {
+        eprintln!("warning: readings store: {e}");
+    }
+}
+
+/// Give the publisher a bounded time to drain the outbox, and say what is left.
+fn finish_publishing(publisher: Option<(crate::mqtt::Publisher, crate::mqtt::Broker)>) {
+    if let Some((p, broker)) = publisher {
+        let stats = p.finish(crate::cmd::publish::EXEC_DRAIN);
+        crate::cmd::publish::report(&broker, &stats);
     }
 }
 

@@ -15,6 +15,7 @@ pub mod map_info;
 pub mod modules;
 pub mod picture;
 pub mod plan;
+pub mod publish;
 pub mod readings;
 pub mod scen;
 pub mod sim_device;
