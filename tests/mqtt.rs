@@ -34,6 +34,10 @@ struct Broker {
 
 impl Broker {
     fn new(dir: &Path, port: u16) -> Broker {
+        Broker::with(dir, port, "allow_anonymous true\n")
+    }
+
+    fn with(dir: &Path, port: u16, auth: &str) -> Broker {
         let data = dir.join("mosquitto");
         std::fs::create_dir_all(&data).unwrap();
         // Mosquitto started as root drops to the `mosquitto` user, which
@@ -44,7 +48,7 @@ impl Broker {
         std::fs::write(
             &conf,
             format!(
-                "listener {port} 127.0.0.1\nallow_anonymous true\npersistence true\npersistence_location {}/\nlog_dest stderr\n",
+                "listener {port} 127.0.0.1\n{auth}persistence true\npersistence_location {}/\nlog_dest stderr\n",
                 data.display()
             ),
         )
@@ -370,4 +374,92 @@ fn publish_pending_drains_a_backlog_made_without_a_broker() {
     let r = rover(&["publish", "--pending", "--store", s, "--publish", &url]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(r.stderr.contains("nothing pending"), "{}", r.stderr);
+}
+
+#[test]
+fn credentials_come_from_the_environment_or_a_config_file() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp_dir("mqtt-auth");
+    let port = free_port();
+    let passwd = dir.join("passwd");
+    let st = Command::new("mosquitto_passwd")
+        .args(["-b", "-c"])
+        .arg(&passwd)
+        .args(["robot-7", "s3cret"])
+        .status()
+        .expect("mosquitto_passwd runs (scripts/setup installs mosquitto)");
+    assert!(st.success());
+    // Readable by the `mosquitto` user the broker drops to.
+    std::fs::set_permissions(&passwd, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let mut broker = Broker::with(
+        &dir,
+        port,
+        &format!(
+            "allow_anonymous false\npassword_file {}\n",
+            passwd.display()
+        ),
+    );
+    broker.start();
+    let store = dir.join("readings.sqlite");
+    let s = store.to_str().unwrap();
+    let queue = |n: u32| {
+        let st = rover::store::Store::open(&store).unwrap();
+        st.enqueue(
+            "readings/pump-1",
+            &serde_json::json!({ "reading_id": format!("r/{n}") }),
+        )
+        .unwrap();
+    };
+    queue(0);
+    let url = format!("mqtt://127.0.0.1:{port}/plant-c");
+    let r = rover(&[
+        "publish",
+        "--pending",
+        "--store",
+        s,
+        "--publish",
+        &url,
+        "--wait",
+        "2",
+    ]);
+    assert_eq!(r.code, 1, "no credentials: {}", r.stderr);
+    assert!(r.stderr.contains("refused"), "{}", r.stderr);
+    let r = rover_env(
+        &root(),
+        &["publish", "--pending", "--store", s, "--publish", &url],
+        &[
+            ("ROVER_MQTT_USERNAME", "robot-7"),
+            ("ROVER_MQTT_PASSWORD", "s3cret"),
+        ],
+    );
+    assert_eq!(r.code, 0, "from the environment: {}", r.stderr);
+    assert!(!r.stderr.contains("s3cret"));
+    queue(1);
+    let config = dir.join("mqtt.yaml");
+    std::fs::write(&config, "username: robot-7\npassword: s3cret\n").unwrap();
+    let c = config.to_str().unwrap();
+    let r = rover(&[
+        "publish",
+        "--pending",
+        "--store",
+        s,
+        "--publish",
+        &url,
+        "--mqtt-config",
+        c,
+    ]);
+    assert_eq!(r.code, 0, "from the config file: {}", r.stderr);
+    std::fs::write(&config, "user: robot-7\n").unwrap();
+    let r = rover(&[
+        "publish",
+        "--pending",
+        "--store",
+        s,
+        "--publish",
+        &url,
+        "--mqtt-config",
+        c,
+    ]);
+    assert_eq!(r.code, 2, "a bad config file: {}", r.stderr);
+    assert!(r.stderr.contains("mqtt.yaml"), "{}", r.stderr);
 }
