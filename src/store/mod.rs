@@ -609,22 +609,7 @@ impl Store {
 
     /// Messages not yet sent, oldest first.
     pub fn pending(&self, limit: usize) -> Result<Vec<OutboxEntry>, String> {
-        let fail = |e: rusqlite::Error| self.err("cannot read the outbox", &e);
-        let mut stmt = self
-            .conn
-            .prepare("SELECT id, topic, payload, created_utc FROM outbox WHERE sent_utc IS NULL ORDER BY id LIMIT ?1")
-            .map_err(fail)?;
-        let rows = stmt
-            .query_map([limit.min(i64::MAX as usize) as i64], |r| {
-                Ok(OutboxEntry {
-                    id: r.get(0)?,
-                    topic: r.get(1)?,
-                    payload: r.get(2)?,
-                    created_utc: r.get(3)?,
-                })
-            })
-            .map_err(fail)?;
-        rows.collect::<Result<_, _>>().map_err(fail)
+        self.pending_after(i64::MIN, limit)
     }
 
     /// Up to `limit` unsent messages with ids above `after`, oldest first:
