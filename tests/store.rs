@@ -29,6 +29,17 @@ fn acknowledged(line: &str) -> Option<(u64, String)> {
     Some((n.parse().ok()?, rest.split_whitespace().next()?.to_string()))
 }
 
+/// `rover exec --resume RUN --store STORE`.
+fn resume(run: &std::path::Path, store: &std::path::Path) -> Run {
+    rover(&[
+        "exec",
+        "--resume",
+        run.to_str().unwrap(),
+        "--store",
+        store.to_str().unwrap(),
+    ])
+}
+
 /// `rover exec missions/known-sensors.mis` into `out`, with `store`; stdout piped.
 fn spawn_known_sensors(out: &std::path::Path, store: &std::path::Path) -> std::process::Child {
     use std::process::{Command, Stdio};
@@ -95,13 +106,7 @@ fn kill_and_resume(name: &str, kill_after: usize) -> (usize, usize) {
     }
     let at_kill = stored.len();
 
-    let r = rover(&[
-        "exec",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--store",
-        store.to_str().unwrap(),
-    ]);
+    let r = resume(&dir, &store);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let again: Vec<(u64, String)> = r.stdout.lines().filter_map(acknowledged).collect();
     for (_, sensor) in &again {
@@ -460,13 +465,7 @@ fn a_locked_store_fails_the_run_clearly_and_resume_recovers() {
         "an unstored reading is not counted"
     );
 
-    let r = rover(&[
-        "exec",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--store",
-        store.to_str().unwrap(),
-    ]);
+    let r = resume(&dir, &store);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let all = readings_json(&store);
     assert!(all.len() >= 4, "{all:?}");
