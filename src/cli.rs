@@ -81,12 +81,15 @@ enum Command {
         #[arg(long, value_name = "PATH")]
         store: Option<PathBuf>,
         /// Publish readings and run and step status at QoS 1 to the
-        /// plant's broker, mqtt://HOST:PORT/PREFIX (README: Fleet: MQTT).
-        /// Messages wait in the store's outbox while it is unreachable.
-        #[arg(long, value_name = "mqtt://HOST:PORT/PREFIX")]
+        /// plant's broker, mqtt://HOST:PORT/PREFIX or mqtts:// for TLS
+        /// (README: Fleet: MQTT). Messages wait in the store's outbox
+        /// while it is unreachable.
+        #[arg(long, value_name = "mqtt[s]://HOST:PORT/PREFIX")]
         publish: Option<String>,
-        /// The broker's credentials: a YAML file with `username:` and
-        /// `password:` (else ROVER_MQTT_USERNAME / ROVER_MQTT_PASSWORD).
+        /// The broker's credentials and TLS files: a YAML file with
+        /// `username`, `password`, `ca_file`, `client_cert`, `client_key`
+        /// (else ROVER_MQTT_USERNAME, _PASSWORD, _CA_FILE, _CLIENT_CERT,
+        /// _CLIENT_KEY).
         #[arg(long, value_name = "PATH", requires = "publish")]
         mqtt_config: Option<PathBuf>,
     },
@@ -96,10 +99,11 @@ enum Command {
         /// Flush the pending messages (the only mode for now).
         #[arg(long, required = true)]
         pending: bool,
-        /// The broker: mqtt://HOST:PORT/PREFIX.
-        #[arg(long, value_name = "mqtt://HOST:PORT/PREFIX")]
+        /// The broker: mqtt://HOST:PORT/PREFIX, or mqtts:// for TLS.
+        #[arg(long, value_name = "mqtt[s]://HOST:PORT/PREFIX")]
         publish: String,
-        /// The broker's credentials, as for `rover exec --mqtt-config`.
+        /// The broker's credentials and TLS files, as for `rover exec
+        /// --mqtt-config`.
         #[arg(long, value_name = "PATH")]
         mqtt_config: Option<PathBuf>,
         /// The readings store (default as for `rover exec`).

@@ -9,13 +9,19 @@
 //! (after a back-off) sends again every row still unmarked, so the broker
 //! may see a message twice (QoS 1 is at-least-once) but never zero times.
 //! Subscribers dedupe by the payload's `reading_id`.
+//!
+//! `mqtts://` is TLS through `native-tls`, that is the system's OpenSSL
+//! (ARCHITECTURE.md says why not rustls): the broker's certificate is
+//! checked against the system's roots or the plant's own CA, and its name
+//! against the URL's host; a client certificate is sent when configured.
 
 use crate::store::Store;
 use rumqttc::{
     Client, ConnectionError, Event, MqttOptions, Outgoing, Packet, QoS, RecvTimeoutError,
+    TlsConfiguration, Transport,
 };
 use std::collections::{HashMap, VecDeque};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -26,7 +32,7 @@ const WINDOW: usize = 64;
 const BACKOFF_MIN: Duration = Duration::from_millis(250);
 const BACKOFF_MAX: Duration = Duration::from_secs(5);
 
-/// Where to publish: `mqtt://HOST[:PORT][/PREFIX]`.
+/// Where to publish: `mqtt://HOST[:PORT][/PREFIX]`, or `mqtts://` for TLS.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Broker {
     pub host: String,
@@ -34,6 +40,145 @@ pub struct Broker {
     /// Topic prefix without a trailing `/`; empty for none.
     pub prefix: String,
     pub credentials: Option<Credentials>,
+    /// `Some` for `mqtts://`.
+    pub tls: Option<Tls>,
+}
+
+/// What TLS trusts and presents beyond the defaults, as read from the
+/// files the config names (read once, before anything moves).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Tls {
+    /// PEM CA certificates trusted in place of the system's roots.
+    pub ca: Option<PemFile>,
+    /// A PEM certificate (chain) and its PKCS#8 PEM key, for brokers that
+    /// ask for client certificates.
+    pub client: Option<(PemFile, PemFile)>,
+}
+
+#[derive(Clone, PartialEq, Eq)]
+pub struct PemFile {
+    pub path: PathBuf,
+    pub pem: Vec<u8>,
+}
+
+// A key's bytes are never printed.
+impl std::fmt::Debug for PemFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PemFile")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+/// PEM files larger than this are not certificates or keys.
+const MAX_PEM_BYTES: u64 = 1 << 20;
+
+impl PemFile {
+    fn read(path: &Path, what: &str) -> Result<PemFile, String> {
+        use std::io::Read;
+        let file = std::fs::File::open(path)
+            .map_err(|e| format!("{}: cannot read the {what}: {e}", path.display()))?;
+        let mut pem = Vec::new();
+        file.take(MAX_PEM_BYTES + 1)
+            .read_to_end(&mut pem)
+            .map_err(|e| format!("{}: cannot read the {what}: {e}", path.display()))?;
+        if pem.len() as u64 > MAX_PEM_BYTES {
+            return Err(format!(
+                "{}: the {what} is over {MAX_PEM_BYTES} bytes; not a PEM file",
+                path.display()
+            ));
+        }
+        Ok(PemFile {
+            path: path.to_path_buf(),
+            pem,
+        })
+    }
+
+    /// Each `-----BEGIN {label}-----` block, with its armour.
+    fn blocks(&self, label: &str) -> Vec<&[u8]> {
+        let begin = format!("-----BEGIN {label}-----");
+        let end = format!("-----END {label}-----");
+        let text = &self.pem;
+        let mut out = Vec::new();
+        let mut at = 0;
+        while let Some(b) = find(&text[at..], begin.as_bytes()) {
+            let start = at + b;
+            let Some(e) = find(&text[start..], end.as_bytes()) else {
+                break;
+            };
+            let stop = start + e + end.len();
+            out.push(&text[start..stop]);
+            at = stop;
+        }
+        out
+    }
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+impl Tls {
+    /// The connector for one session: OpenSSL's defaults (TLS 1.2 or
+    /// newer, the broker's name checked) with these roots and identity.
+    pub fn connector(&self) -> Result<native_tls::TlsConnector, String> {
+        let mut b = native_tls::TlsConnector::builder();
+        b.min_protocol_version(Some(native_tls::Protocol::Tlsv12));
+        if let Some(ca) = &self.ca {
+            let certs = ca.blocks("CERTIFICATE");
+            if certs.is_empty() {
+                return Err(format!(
+                    "{}: no PEM certificate (-----BEGIN CERTIFICATE-----) in the CA file",
+                    ca.path.display()
+                ));
+            }
+            // Only the plant's CA: a broker certificate from any public CA
+            // is not the plant's broker.
+            b.disable_built_in_roots(true);
+            for (i, pem) in certs.iter().enumerate() {
+                let cert = native_tls::Certificate::from_pem(pem).map_err(|e| {
+                    format!(
+                        "{}: certificate {} of the CA file is not valid: {e}",
+                        ca.path.display(),
+                        i + 1
+                    )
+                })?;
+                b.add_root_certificate(cert);
+            }
+        }
+        if let Some((cert, key)) = &self.client {
+            if cert.blocks("CERTIFICATE").is_empty() {
+                return Err(format!(
+                    "{}: no PEM certificate (-----BEGIN CERTIFICATE-----) in the client certificate",
+                    cert.path.display()
+                ));
+            }
+            let Some(pkcs8) = key.blocks("PRIVATE KEY").first().copied() else {
+                let other = ["RSA PRIVATE KEY", "EC PRIVATE KEY", "ENCRYPTED PRIVATE KEY"]
+                    .into_iter()
+                    .find(|l| !key.blocks(l).is_empty());
+                return Err(match other {
+                    Some(l) => format!(
+                        "{}: the client key is a {l}; rover reads unencrypted PKCS#8 (-----BEGIN PRIVATE KEY-----): convert it with `openssl pkcs8 -topk8 -nocrypt -in KEY -out KEY.pk8`",
+                        key.path.display()
+                    ),
+                    None => format!(
+                        "{}: no PEM private key (-----BEGIN PRIVATE KEY-----) in the client key",
+                        key.path.display()
+                    ),
+                });
+            };
+            let id = native_tls::Identity::from_pkcs8(&cert.pem, pkcs8).map_err(|e| {
+                format!(
+                    "{} with {}: not a certificate and its key: {e}",
+                    cert.path.display(),
+                    key.path.display()
+                )
+            })?;
+            b.identity(id);
+        }
+        b.build().map_err(|e| format!("TLS set-up failed: {e}"))
+    }
 }
 
 #[derive(Clone, PartialEq, Eq, serde::Deserialize)]
@@ -54,10 +199,11 @@ impl std::fmt::Debug for Credentials {
 
 impl Broker {
     pub fn url(&self) -> String {
+        let scheme = if self.tls.is_some() { "mqtts" } else { "mqtt" };
         if self.prefix.is_empty() {
-            format!("mqtt://{}:{}", self.host, self.port)
+            format!("{scheme}://{}:{}", self.host, self.port)
         } else {
-            format!("mqtt://{}:{}/{}", self.host, self.port, self.prefix)
+            format!("{scheme}://{}:{}/{}", self.host, self.port, self.prefix)
         }
     }
 
@@ -70,17 +216,21 @@ impl Broker {
     }
 }
 
-/// Parse `mqtt://HOST[:PORT][/PREFIX]` (port 1883 by default). Credentials
-/// in the URL are refused: URLs end up in shell histories and logs.
+/// Parse `mqtt://HOST[:PORT][/PREFIX]` (port 1883 by default) or
+/// `mqtts://…` (TLS, port 8883). Credentials in the URL are refused: URLs
+/// end up in shell histories and logs.
 pub fn parse_url(url: &str) -> Result<Broker, String> {
-    let bad = |why: &str| format!("--publish `{url}`: {why}; give mqtt://HOST:PORT/PREFIX");
-    if url.starts_with("mqtts://") || url.starts_with("ssl://") {
-        return Err(format!(
-            "--publish `{url}`: TLS is not available yet; use mqtt:// to a broker on the plant network (username and password from ROVER_MQTT_USERNAME / ROVER_MQTT_PASSWORD or --mqtt-config)"
-        ));
-    }
-    let Some(rest) = url.strip_prefix("mqtt://") else {
-        return Err(bad("not an mqtt:// URL"));
+    let bad = |why: &str| {
+        format!(
+            "--publish `{url}`: {why}; give mqtt://HOST:PORT/PREFIX or mqtts://HOST:PORT/PREFIX"
+        )
+    };
+    let (rest, tls, default_port) = if let Some(r) = url.strip_prefix("mqtts://") {
+        (r, Some(Tls::default()), 8883)
+    } else if let Some(r) = url.strip_prefix("mqtt://") {
+        (r, None, 1883)
+    } else {
+        return Err(bad("not an mqtt:// or mqtts:// URL"));
     };
     if rest.contains('?') || rest.contains('#') {
         return Err(bad(
@@ -98,7 +248,7 @@ pub fn parse_url(url: &str) -> Result<Broker, String> {
             Ok(p) if p > 0 => (h, p),
             _ => return Err(bad(&format!("port `{p}` is not 1 to 65535"))),
         },
-        None => (authority, 1883),
+        None => (authority, default_port),
     };
     let host = host.trim_start_matches('[').trim_end_matches(']');
     if host.is_empty() || host.chars().any(|c| c.is_whitespace() || c.is_control()) {
@@ -119,30 +269,96 @@ pub fn parse_url(url: &str) -> Result<Broker, String> {
         port,
         prefix: prefix.to_string(),
         credentials: None,
+        tls,
     })
 }
 
-/// The broker's username and password: from `config` (a YAML file with
-/// `username:` and `password:`) when given, else from ROVER_MQTT_USERNAME
-/// and ROVER_MQTT_PASSWORD; none when neither is set.
-pub fn credentials(config: Option<&Path>) -> Result<Option<Credentials>, String> {
-    if let Some(path) = config {
-        let text = crate::yaml::read_text(path, "MQTT config", 64 * 1024)
-            .map_err(|d| format!("{}: {}", d.file.display(), d.message))?;
-        let c: Credentials = serde_saphyr::from_str(&text).map_err(|e| {
-            format!(
-                "{}: not an MQTT config (`username: NAME` and `password: SECRET`): {e}",
-                path.display()
-            )
-        })?;
-        return Ok(Some(c));
+/// The `--mqtt-config` file: every key optional. Paths are relative to
+/// the file.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    username: Option<String>,
+    password: Option<String>,
+    ca_file: Option<PathBuf>,
+    client_cert: Option<PathBuf>,
+    client_key: Option<PathBuf>,
+}
+
+/// The broker's username and password, and the TLS files, from `config` (a
+/// YAML file with `username`, `password`, `ca_file`, `client_cert`,
+/// `client_key`) when given, else from ROVER_MQTT_USERNAME,
+/// ROVER_MQTT_PASSWORD, ROVER_MQTT_CA_FILE, ROVER_MQTT_CLIENT_CERT and
+/// ROVER_MQTT_CLIENT_KEY. Fills `broker`; TLS files for an `mqtt://` URL
+/// are refused: they would go unused without a word.
+pub fn configure(broker: &mut Broker, config: Option<&Path>) -> Result<(), String> {
+    let file = match config {
+        Some(path) => {
+            let text = crate::yaml::read_text(path, "MQTT config", 64 * 1024)
+                .map_err(|d| format!("{}: {}", d.file.display(), d.message))?;
+            let c: ConfigFile = serde_saphyr::from_str(&text).map_err(|e| {
+                format!(
+                    "{}: not an MQTT config (keys: username, password, ca_file, client_cert, client_key): {e}",
+                    path.display()
+                )
+            })?;
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let rel = |p: Option<PathBuf>| p.map(|p| dir.join(p));
+            ConfigFile {
+                ca_file: rel(c.ca_file),
+                client_cert: rel(c.client_cert),
+                client_key: rel(c.client_key),
+                ..c
+            }
+        }
+        None => {
+            let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+            ConfigFile {
+                username: var("ROVER_MQTT_USERNAME"),
+                password: var("ROVER_MQTT_PASSWORD"),
+                ca_file: var("ROVER_MQTT_CA_FILE").map(PathBuf::from),
+                client_cert: var("ROVER_MQTT_CLIENT_CERT").map(PathBuf::from),
+                client_key: var("ROVER_MQTT_CLIENT_KEY").map(PathBuf::from),
+            }
+        }
+    };
+    let from = config.map_or_else(
+        || "the environment".to_string(),
+        |p| p.display().to_string(),
+    );
+    broker.credentials = match (file.username, file.password) {
+        (Some(username), password) => Some(Credentials { username, password }),
+        (None, Some(_)) => return Err(format!("{from}: a password without a username")),
+        (None, None) => None,
+    };
+    let wants_tls =
+        file.ca_file.is_some() || file.client_cert.is_some() || file.client_key.is_some();
+    let Some(tls) = broker.tls.as_mut() else {
+        if wants_tls {
+            return Err(format!(
+                "{from} names TLS files, but {} is plain TCP: use mqtts://",
+                broker.url()
+            ));
+        }
+        return Ok(());
+    };
+    if let Some(ca) = &file.ca_file {
+        tls.ca = Some(PemFile::read(ca, "CA file")?);
     }
-    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-    match (var("ROVER_MQTT_USERNAME"), var("ROVER_MQTT_PASSWORD")) {
-        (Some(username), password) => Ok(Some(Credentials { username, password })),
-        (None, Some(_)) => Err("ROVER_MQTT_PASSWORD is set without ROVER_MQTT_USERNAME".into()),
-        (None, None) => Ok(None),
-    }
+    tls.client = match (&file.client_cert, &file.client_key) {
+        (Some(c), Some(k)) => Some((
+            PemFile::read(c, "client certificate")?,
+            PemFile::read(k, "client key")?,
+        )),
+        (None, None) => None,
+        _ => {
+            return Err(format!(
+                "{from}: a client certificate needs both client_cert and client_key"
+            ));
+        }
+    };
+    // Build it once now: a bad file is an error before anything moves.
+    tls.connector().map(|_| ())
 }
 
 /// What a publisher did.
@@ -273,6 +489,15 @@ fn session(
     if let Some(c) = &broker.credentials {
         options.set_credentials(c.username.clone(), c.password.clone().unwrap_or_default());
     }
+    if let Some(tls) = &broker.tls {
+        let connector = tls.connector().map_err(|error| Failure::Broker {
+            error,
+            connected: false,
+        })?;
+        options.set_transport(Transport::tls_with_config(
+            TlsConfiguration::NativeConnector(connector),
+        ));
+    }
     let (client, mut conn) = Client::new(options, WINDOW * 2);
     let mut connected = false;
     // Requested, not yet written (FIFO: rumqttc writes in request order).
@@ -351,6 +576,10 @@ fn describe(e: &ConnectionError) -> String {
             format!("the broker refused the connection ({code:?}): check the username and password")
         }
         ConnectionError::Io(io) => format!("cannot reach it ({io})"),
+        // "TLS: I/O: …" is what OpenSSL's refusal comes through as.
+        ConnectionError::Tls(t) => format!(
+            "TLS failed ({t}); check the broker's name, the CA file and the client certificate"
+        ),
         other => other.to_string(),
     }
 }
@@ -382,10 +611,9 @@ mod tests {
         ] {
             assert!(parse_url(bad).is_err(), "{bad}");
         }
-        assert!(
-            parse_url("mqtts://x")
-                .unwrap_err()
-                .contains("TLS is not available yet")
-        );
+        let b = parse_url("mqtts://broker.plant/site").unwrap();
+        assert_eq!((b.port, b.tls.is_some()), (8883, true));
+        assert_eq!(b.url(), "mqtts://broker.plant:8883/site");
+        assert!(parse_url("ssl://x").is_err());
     }
 }

@@ -2,7 +2,9 @@
 //! started here on 127.0.0.1 as a child process, never the system
 //! service): a subscriber sees every reading of a run, by `reading_id`,
 //! even when the broker is stopped and started again mid-run; `rover
-//! publish --pending` drains a backlog made while no broker ran.
+//! publish --pending` drains a backlog made while no broker ran; over
+//! TLS, the broker's certificate and name are checked and a client
+//! certificate is presented (Mosquitto's own `mosquitto_sub` listens).
 
 mod common;
 use common::*;
@@ -298,12 +300,20 @@ fn every_reading_arrives_across_a_broker_restart_mid_run() {
         .find(|(t, v)| *t == status_topic && v["state"] == "ended")
         .unwrap();
     assert_eq!(ended.1["outcome"], "succeeded");
+    let step_prefix = format!("plant-a/runs/{run_id}/steps/");
+    let first_step = messages
+        .iter()
+        .position(|(t, v)| t.starts_with(&step_prefix) && v["status"].is_string())
+        .expect("step outcomes are published");
+    // As each step ends, not at the run's end: the first step's outcome
+    // comes before the run's last reading.
+    let last_reading = messages
+        .iter()
+        .rposition(|(t, _)| t.starts_with("plant-a/readings/"))
+        .unwrap();
     assert!(
-        messages.iter().any(
-            |(t, v)| t.starts_with(&format!("plant-a/runs/{run_id}/steps/"))
-                && v["status"].is_string()
-        ),
-        "step outcomes are published"
+        first_step < last_reading,
+        "step {first_step}, last reading {last_reading}"
     );
 }
 
@@ -346,20 +356,6 @@ fn publish_pending_drains_a_backlog_made_without_a_broker() {
     ]);
     assert_eq!(r.code, 1, "broker unreachable: {}", r.stderr);
     assert!(r.stderr.contains("still pending"), "{}", r.stderr);
-    let r = rover(&[
-        "publish",
-        "--pending",
-        "--store",
-        s,
-        "--publish",
-        "mqtts://127.0.0.1/x",
-    ]);
-    assert_eq!(r.code, 2);
-    assert!(
-        r.stderr.contains("TLS is not available yet"),
-        "{}",
-        r.stderr
-    );
 
     let mut broker = Broker::new(&dir, port);
     broker.start();
@@ -462,4 +458,220 @@ fn credentials_come_from_the_environment_or_a_config_file() {
     ]);
     assert_eq!(r.code, 2, "a bad config file: {}", r.stderr);
     assert!(r.stderr.contains("mqtt.yaml"), "{}", r.stderr);
+}
+
+fn openssl(dir: &Path, args: &[&str]) {
+    let out = Command::new("openssl")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("openssl runs (scripts/setup installs it)");
+    assert!(
+        out.status.success(),
+        "openssl {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A plant CA, the broker's certificate for 127.0.0.1 only, a client
+/// certificate, and a second CA nobody trusts, made with OpenSSL's CLI.
+fn make_pki(dir: &Path) {
+    let ca = |name: &str| {
+        openssl(
+            dir,
+            &[
+                "req",
+                "-x509",
+                "-newkey",
+                "rsa:2048",
+                "-nodes",
+                "-days",
+                "2",
+                "-subj",
+                &format!("/CN={name}"),
+                "-keyout",
+                &format!("{name}.key"),
+                "-out",
+                &format!("{name}.crt"),
+            ],
+        )
+    };
+    ca("plant-ca");
+    ca("rogue-ca");
+    let leaf = |name: &str, ext: &str| {
+        openssl(
+            dir,
+            &[
+                "req",
+                "-newkey",
+                "rsa:2048",
+                "-nodes",
+                "-subj",
+                &format!("/CN={name}"),
+                "-keyout",
+                &format!("{name}.key"),
+                "-out",
+                &format!("{name}.csr"),
+            ],
+        );
+        std::fs::write(dir.join(format!("{name}.ext")), ext).unwrap();
+        openssl(
+            dir,
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &format!("{name}.csr"),
+                "-CA",
+                "plant-ca.crt",
+                "-CAkey",
+                "plant-ca.key",
+                "-CAcreateserial",
+                "-days",
+                "2",
+                "-extfile",
+                &format!("{name}.ext"),
+                "-out",
+                &format!("{name}.crt"),
+            ],
+        );
+    };
+    leaf(
+        "broker",
+        "subjectAltName = IP:127.0.0.1\nextendedKeyUsage = serverAuth\n",
+    );
+    leaf("robot-7", "extendedKeyUsage = clientAuth\n");
+    // The broker drops to the `mosquitto` user, which must read them.
+    use std::os::unix::fs::PermissionsExt;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o644)).unwrap();
+    }
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+}
+
+#[test]
+fn tls_checks_the_broker_and_presents_a_client_certificate() {
+    let dir = temp_dir("mqtt-tls");
+    let pki = dir.join("pki");
+    std::fs::create_dir_all(&pki).unwrap();
+    make_pki(&pki);
+    let port = free_port();
+    let f = |n: &str| pki.join(n).display().to_string();
+    let mut broker = Broker::with(
+        &dir,
+        port,
+        &format!(
+            "allow_anonymous true\ncafile {}\ncertfile {}\nkeyfile {}\nrequire_certificate true\ntls_version tlsv1.2\n",
+            f("plant-ca.crt"),
+            f("broker.crt"),
+            f("broker.key")
+        ),
+    );
+    broker.start();
+    // Mosquitto's own client, over TLS with the robot's certificate: a
+    // durable QoS 1 subscription now (`-c`, `-E`: exit once subscribed),
+    // collected after the publish (its stdout is a pipe, so block-buffered:
+    // no waiting on its lines while it runs).
+    let sub = |extra: &[&str]| {
+        Command::new("mosquitto_sub")
+            .args(["-h", "127.0.0.1", "-p", &port.to_string(), "-q", "1", "-c"])
+            .args(["-i", "tls-listener", "-t", "plant-t/#"])
+            .args(["--cafile", &f("plant-ca.crt"), "--cert", &f("robot-7.crt")])
+            .args(["--key", &f("robot-7.key")])
+            .args(extra)
+            .output()
+            .expect("mosquitto_sub runs (scripts/setup installs mosquitto-clients)")
+    };
+    let subscribed = sub(&["-E"]);
+    assert!(
+        subscribed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&subscribed.stderr)
+    );
+
+    let store = dir.join("readings.sqlite");
+    let s = store.to_str().unwrap();
+    rover::store::Store::open(&store)
+        .unwrap()
+        .enqueue(
+            "readings/pump-1",
+            &serde_json::json!({ "reading_id": "tls/0" }),
+        )
+        .unwrap();
+    let config = |name: &str, text: &str| {
+        let p = pki.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let url = format!("mqtts://127.0.0.1:{port}/plant-t");
+    let publish = |url: &str, cfg: &str| {
+        rover(&[
+            "publish",
+            "--pending",
+            "--store",
+            s,
+            "--publish",
+            url,
+            "--mqtt-config",
+            cfg,
+            "--wait",
+            "3",
+        ])
+    };
+    // Paths relative to the config file.
+    let good = config(
+        "good.yaml",
+        "ca_file: plant-ca.crt\nclient_cert: robot-7.crt\nclient_key: robot-7.key\n",
+    );
+
+    // A broker whose certificate another CA signed is not the plant's.
+    let rogue = config(
+        "rogue.yaml",
+        "ca_file: rogue-ca.crt\nclient_cert: robot-7.crt\nclient_key: robot-7.key\n",
+    );
+    let r = publish(&url, &rogue);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("TLS failed"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("certificate verify failed"),
+        "{}",
+        r.stderr
+    );
+    // The right CA, but the broker's certificate is for 127.0.0.1, not
+    // for `localhost`: the name is checked too.
+    let r = publish(&format!("mqtts://localhost:{port}/plant-t"), &good);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("TLS failed"), "{}", r.stderr);
+    // No client certificate: this broker requires one.
+    let no_cert = config("no-cert.yaml", "ca_file: plant-ca.crt\n");
+    let r = publish(&url, &no_cert);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert_eq!(stored(&store).1, 1, "still pending after three refusals");
+
+    let r = publish(&url, &good);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("none pending"), "{}", r.stderr);
+    assert!(r.stderr.contains("mqtts://127.0.0.1"), "{}", r.stderr);
+    let received = sub(&["-C", "1", "-W", "10"]);
+    let got = String::from_utf8_lossy(&received.stdout).trim().to_string();
+    let v: serde_json::Value = serde_json::from_str(&got).expect("mosquitto_sub got the payload");
+    assert_eq!(v["reading_id"], "tls/0");
+
+    // Files that are not what they should be: exit 2, the file named.
+    let not_pem = config("not-pem.crt", "hello\n");
+    let bad = config("bad.yaml", &format!("ca_file: {not_pem}\n"));
+    let r = publish(&url, &bad);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("not-pem.crt"), "{}", r.stderr);
+    let half = config(
+        "half.yaml",
+        "ca_file: plant-ca.crt\nclient_cert: robot-7.crt\n",
+    );
+    let r = publish(&url, &half);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("client_key"), "{}", r.stderr);
+    let r = publish(&format!("mqtt://127.0.0.1:{port}/plant-t"), &good);
+    assert_eq!(r.code, 2, "TLS files for a plain URL: {}", r.stderr);
+    assert!(r.stderr.contains("use mqtts://"), "{}", r.stderr);
 }

@@ -3,7 +3,7 @@
 
 use crate::exec::context::{ReadingSink, SinkReading};
 use crate::exec::record::{
-    KeptReading, Outcome as RunOutcome, Report, RunDir, StepStatus, text_hash,
+    KeptReading, Outcome as RunOutcome, Report, RunDir, StepRecord, StepStatus, text_hash,
 };
 use crate::exec::run::{Resume, RunOptions, reading_line, run};
 use crate::exit::{Outcome, eprint_diags, read_mission};
@@ -73,6 +73,31 @@ impl ReadingSink for StoreSink {
         }
         Ok(())
     }
+
+    fn step_ended(&mut self, step: &StepRecord) -> Result<(), String> {
+        let topic = format!(
+            "runs/{}/steps/{}",
+            crate::store::topic_level(&self.run_id),
+            crate::store::topic_level(&step.id)
+        );
+        self.store
+            .enqueue(&topic, &step_payload(&self.run_id, step))
+            .map(|_| ())
+    }
+}
+
+/// A step's outcome message (`runs/<run>/steps/<step>`).
+fn step_payload(run_id: &str, step: &StepRecord) -> serde_json::Value {
+    serde_json::json!({
+        "run_id": run_id,
+        "step_id": step.id,
+        "line": step.line,
+        "text": step.text,
+        "status": step.status,
+        "reason": step.reason,
+        "runs": step.runs,
+        "time_utc": crate::store::time::now_rfc3339(),
+    })
 }
 
 pub(super) fn usage(msg: impl std::fmt::Display) -> Outcome {
@@ -294,28 +319,8 @@ pub fn exec(args: ExecArgs) -> Outcome {
         finish_publishing(publisher);
         return Outcome::IoError;
     }
-    // Step outcomes at the run's end (the store records them then too),
-    // then the run's own end, so a subscriber sees the steps first.
-    for step in &report.steps {
-        let topic = format!(
-            "runs/{}/steps/{}",
-            crate::store::topic_level(&sink.run_id),
-            crate::store::topic_level(&step.id)
-        );
-        let payload = serde_json::json!({
-            "run_id": sink.run_id,
-            "step_id": step.id,
-            "line": step.line,
-            "text": step.text,
-            "status": step.status,
-            "reason": step.reason,
-            "runs": step.runs,
-        });
-        if let Err(e) = sink.store.enqueue(&topic, &payload) {
-            eprintln!("warning: readings store: {e}");
-            break;
-        }
-    }
+    // Each step's outcome went out as it ended (`step_ended`); the run's
+    // end follows them.
     queue_status(
         &sink.store,
         &sink.run_id,

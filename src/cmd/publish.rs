@@ -10,10 +10,10 @@ use std::time::Duration;
 /// How long `rover exec` waits at the end of a run for the outbox to drain.
 pub const EXEC_DRAIN: Duration = Duration::from_secs(5);
 
-/// The broker of `--publish URL` with its credentials.
+/// The broker of `--publish URL` with its credentials and TLS files.
 pub fn broker(url: &str, config: Option<&Path>) -> Result<Broker, String> {
     let mut b = crate::mqtt::parse_url(url)?;
-    b.credentials = crate::mqtt::credentials(config)?;
+    crate::mqtt::configure(&mut b, config)?;
     Ok(b)
 }
 

@@ -267,6 +267,10 @@ pub trait ReadingSink {
     fn run_id(&self) -> &str;
     /// Keep the reading durably; `Err` (why, naming the file) fails the run.
     fn keep(&mut self, reading: &SinkReading) -> Result<(), String>;
+    /// A step ended (done, skipped or failed), once per run of it: its
+    /// outcome goes out as it happens, not only at the run's end. `Err`
+    /// fails the run as for a reading.
+    fn step_ended(&mut self, step: &StepRecord) -> Result<(), String>;
 }
 
 /// A reading on its way to the [`ReadingSink`].
@@ -396,9 +400,9 @@ impl ExecContext<'_> {
     pub fn update_odometry(&mut self) {
         let (l, r) = self.link.commanded_mps;
         let ticks = self.link.robot.encoders();
-        self.link.interlock.observe(ticks);
-        self.nav.odometry.update(ticks, l, r);
         let t = self.link.robot.now_s();
+        self.link.interlock.observe(ticks, t);
+        self.nav.odometry.update(ticks, l, r);
         self.nav.record_pose(t);
     }
 
@@ -517,6 +521,13 @@ impl Context for ExecContext<'_> {
             rec.runs += 1;
         }
         let failed = rec.status == StepStatus::Failed;
+        if change.to != Status::Running
+            && let Some(sink) = record.sink.as_mut()
+            && let Err(e) = sink.step_ended(rec)
+            && record.sink_error.is_none()
+        {
+            record.sink_error = Some(e);
+        }
         if change.to != Status::Running {
             if let Some(top) = record.top_level_index(i)
                 && !failed
