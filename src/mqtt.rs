@@ -29,6 +29,10 @@ use std::time::{Duration, Instant};
 /// Messages sent and not yet acknowledged, at most: bounds what a dropped
 /// connection has to send again.
 const WINDOW: usize = 64;
+/// Sent messages stay in the outbox this long (what went to the broker,
+/// and when, for a look afterwards), then each publisher start drops them.
+/// Rover's choice.
+pub const SENT_KEPT_DAYS: i64 = 30;
 const BACKOFF_MIN: Duration = Duration::from_millis(250);
 const BACKOFF_MAX: Duration = Duration::from_secs(5);
 
@@ -418,6 +422,10 @@ fn publish_loop(path: &Path, broker: &Broker, deadline: &Mutex<Option<Instant>>)
             return stats;
         }
     };
+    let keep_ms = SENT_KEPT_DAYS * 24 * 3600 * 1000;
+    if let Err(e) = store.prune_sent(crate::store::time::now_ms() - keep_ms) {
+        eprintln!("warning: MQTT publisher: {e}");
+    }
     let mut backoff = BACKOFF_MIN;
     let mut warned = false;
     loop {

@@ -127,6 +127,14 @@ pub trait Robot {
 
     fn encoders(&self) -> EncoderTicks;
 
+    /// How old the counts of [`Robot::encoders`] may be: the reversal
+    /// interlock waits this long without a count before it calls a wheel
+    /// stopped. The simulator's counts are of the instant (0); a board's
+    /// come over a link whose replies can be late.
+    fn encoder_lag_s(&self) -> f64 {
+        0.0
+    }
+
     /// The newest lidar scan, once: `None` until a new one arrives.
     fn take_scan(&mut self) -> Option<LaserScan>;
 

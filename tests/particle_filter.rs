@@ -645,7 +645,7 @@ impl Wheels {
     /// The odometry pose now.
     fn read(&mut self, sim: &Sim) -> Pose2 {
         let ticks = sim.encoders();
-        self.interlock.observe(ticks, sim.now_s());
+        self.interlock.observe(ticks, sim.now_s(), 0.0);
         self.odo.update(ticks, self.commanded.0, self.commanded.1)
     }
 

@@ -470,3 +470,24 @@ fn a_locked_store_fails_the_run_clearly_and_resume_recovers() {
     let all = readings_json(&store);
     assert!(all.len() >= 4, "{all:?}");
 }
+
+#[test]
+fn pruning_drops_only_messages_sent_before_the_cutoff() {
+    let dir = temp_dir("store-prune");
+    let store = Store::open(&dir.join("r.sqlite")).unwrap();
+    let a = store
+        .enqueue("readings/a", &serde_json::json!({ "n": 1 }))
+        .unwrap();
+    store
+        .enqueue("readings/b", &serde_json::json!({ "n": 2 }))
+        .unwrap();
+    assert!(store.mark_sent(a).unwrap());
+    let now = rover::store::time::now_ms();
+    // Sent just now: kept by a cutoff in the past.
+    assert_eq!(store.prune_sent(now - 60_000).unwrap(), 0);
+    // A cutoff past it drops it, and never the unsent one.
+    assert_eq!(store.prune_sent(now + 60_000).unwrap(), 1);
+    assert_eq!(store.prune_sent(now + 60_000).unwrap(), 0);
+    assert_eq!(store.pending_count().unwrap(), 1);
+    assert_eq!(store.pending(10).unwrap()[0].topic, "readings/b");
+}

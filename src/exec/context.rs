@@ -401,7 +401,8 @@ impl ExecContext<'_> {
         let (l, r) = self.link.commanded_mps;
         let ticks = self.link.robot.encoders();
         let t = self.link.robot.now_s();
-        self.link.interlock.observe(ticks, t);
+        let lag_s = self.link.robot.encoder_lag_s();
+        self.link.interlock.observe(ticks, t, lag_s);
         self.nav.odometry.update(ticks, l, r);
         self.nav.record_pose(t);
     }

@@ -37,6 +37,15 @@ pub const LIDAR_HOLD: Duration = Duration::from_secs(5);
 pub const LIDAR_STALE: Duration = Duration::from_millis(600);
 /// How long `advance` waits at its end for the board's fresh counts.
 const FRESH_COUNTS_WAIT: Duration = Duration::from_millis(10);
+/// How old the board's counts may be when read: replies come late on a
+/// loaded link or host, and a count can lag the wheel. Two 50 Hz readings
+/// without a count (40 ms) were not enough: two late replies in a row let
+/// a wheel still coasting at 0.3 m/s be reversed, and its counts, taken
+/// the wrong way, cost 40° of heading (tests/hardware.rs, the resumed
+/// route, about one run in three). Rover's choice: 0.15 s, under the
+/// board's 200 ms watchdog; one tick in 0.15 s at 1536 ticks per turn is
+/// under 2 mm/s.
+const ENCODER_LAG_S: f64 = 0.15;
 const BACKOFF_MIN: Duration = Duration::from_millis(100);
 const BACKOFF_MAX: Duration = Duration::from_secs(2);
 /// A reconnecting board gets this long to answer HELLO (the first connect
@@ -394,6 +403,10 @@ impl Robot for SerialRobot {
             left: self.ticks[0],
             right: self.ticks[1],
         }
+    }
+
+    fn encoder_lag_s(&self) -> f64 {
+        ENCODER_LAG_S
     }
 
     fn take_scan(&mut self) -> Option<LaserScan> {

@@ -85,10 +85,11 @@ impl WheelOdometry {
 /// PID push the wrong way and the odometry count the wrong way (a spin
 /// followed by a creep cost tens of degrees of heading). A wheel is held
 /// at zero until its encoder stops, and only then driven the other way.
-/// "Stopped" is two readings in a row without a count, spanning at least
-/// [`MIN_STILL_S`]: on hardware a reading can be a repeat of the last (a
-/// board reply lost or late), and a wheel judged stopped on repeats would
-/// be reversed still turning.
+/// "Stopped" is two readings in a row without a count, and no count for
+/// the robot's encoder lag ([`crate::robot::Robot::encoder_lag_s`]): on
+/// hardware a reading can be a repeat of the last (a board reply lost or
+/// late), and a wheel judged stopped on repeats would be reversed still
+/// turning.
 #[derive(Debug, Clone)]
 pub struct ReversalInterlock {
     direction: (f64, f64),
@@ -98,15 +99,6 @@ pub struct ReversalInterlock {
     counted_at_s: (f64, f64),
     last: Option<EncoderTicks>,
 }
-
-/// How long a wheel must show no count before it counts as stopped. Two
-/// 50 Hz readings (40 ms) were not enough through a loaded serial link:
-/// two late board replies in a row let a wheel still coasting at 0.3 m/s
-/// be reversed, and its counts, taken the wrong way, cost 40° of heading
-/// (tests/hardware.rs, the resumed route). Rover's choice: 0.15 s, less
-/// than the board's 200 ms watchdog, and one tick in 0.15 s at the seed's
-/// 1536 ticks per turn is under 2 mm/s.
-pub const MIN_STILL_S: f64 = 0.15;
 
 impl Default for ReversalInterlock {
     fn default() -> Self {
@@ -121,8 +113,9 @@ impl Default for ReversalInterlock {
 }
 
 impl ReversalInterlock {
-    /// Note which wheels counted since the last reading, taken at `now_s`.
-    pub fn observe(&mut self, ticks: EncoderTicks, now_s: f64) {
+    /// Note which wheels counted since the last reading, taken at `now_s`
+    /// with counts up to `lag_s` old.
+    pub fn observe(&mut self, ticks: EncoderTicks, now_s: f64, lag_s: f64) {
         if let Some(last) = self.last.replace(ticks) {
             let still = |n: u8, same: bool| if same { n.saturating_add(1) } else { 0 };
             self.still_readings = (
@@ -135,7 +128,7 @@ impl ReversalInterlock {
             if ticks.right != last.right {
                 self.counted_at_s.1 = now_s;
             }
-            let moving = |n: u8, at_s: f64| n < 2 || now_s - at_s < MIN_STILL_S;
+            let moving = |n: u8, at_s: f64| n < 2 || now_s - at_s < lag_s;
             self.moving = (
                 moving(self.still_readings.0, self.counted_at_s.0),
                 moving(self.still_readings.1, self.counted_at_s.1),
@@ -214,26 +207,38 @@ mod tests {
     fn the_interlock_holds_a_wheel_that_would_reverse_until_it_stops() {
         let ticks = |l, r| EncoderTicks { left: l, right: r };
         let mut lock = ReversalInterlock::default();
-        lock.observe(ticks(0, 0), 0.0);
+        lock.observe(ticks(0, 0), 0.0, 0.0);
         assert_eq!(lock.command(-0.1, 0.1), (-0.1, 0.1), "at rest: any way");
-        lock.observe(ticks(5, 5), 0.02);
+        lock.observe(ticks(5, 5), 0.02, 0.0);
         // Spinning, then asked to creep: the left wheel would reverse while
         // still turning, so both wait.
         assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0));
-        lock.observe(ticks(7, 9), 0.04);
+        lock.observe(ticks(7, 9), 0.04, 0.0);
         assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "still coasting");
-        lock.observe(ticks(7, 9), 0.06);
+        lock.observe(ticks(7, 9), 0.06, 0.0);
         // One reading without a count may be a repeat (a late board reply).
         assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "one still reading");
-        lock.observe(ticks(7, 9), 0.08);
-        // Two may be too, a loaded link's: not yet MIN_STILL_S.
-        assert_eq!(lock.command(0.5, 0.5), (0.0, 0.0), "two repeats");
-        lock.observe(ticks(7, 9), 0.04 + MIN_STILL_S);
+        lock.observe(ticks(7, 9), 0.08, 0.0);
         assert_eq!(lock.command(0.5, 0.5), (0.5, 0.5), "stopped: go");
-        lock.observe(ticks(9, 11), 0.22);
+        lock.observe(ticks(9, 11), 0.10, 0.0);
         // The same way round, faster or slower, needs no stop.
         assert_eq!(lock.command(0.2, 0.3), (0.2, 0.3));
         assert_eq!(lock.command(0.0, 0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn over_a_lagging_link_the_interlock_waits_out_the_lag() {
+        let ticks = |l, r| EncoderTicks { left: l, right: r };
+        let mut lock = ReversalInterlock::default();
+        lock.observe(ticks(0, 0), 0.0, 0.15);
+        lock.observe(ticks(5, 5), 0.02, 0.15);
+        assert_eq!(lock.command(-0.5, 0.5), (0.0, 0.0));
+        // Two repeats, as two late board replies give: not yet stopped.
+        lock.observe(ticks(5, 5), 0.04, 0.15);
+        lock.observe(ticks(5, 5), 0.06, 0.15);
+        assert_eq!(lock.command(-0.5, 0.5), (0.0, 0.0), "within the lag");
+        lock.observe(ticks(5, 5), 0.18, 0.15);
+        assert_eq!(lock.command(-0.5, 0.5), (-0.5, 0.5), "stopped: go");
     }
 
     #[test]

@@ -645,6 +645,19 @@ impl Store {
             .map_err(|e| self.err("cannot read the outbox", &e))
     }
 
+    /// Forget messages the broker acknowledged before `before_ms` (Unix
+    /// ms): the outbox would otherwise grow by every message ever sent.
+    /// Unsent ones are never touched. Returns how many went.
+    pub fn prune_sent(&self, before_ms: i64) -> Result<usize, String> {
+        // RFC 3339 UTC stamps of one width compare as text.
+        self.conn
+            .execute(
+                "DELETE FROM outbox WHERE sent_utc IS NOT NULL AND sent_utc < ?1",
+                params![time::format_ms(before_ms)],
+            )
+            .map_err(|e| self.err("cannot prune the outbox", &e))
+    }
+
     /// The broker has the message; `false` when it was already marked (or no such id).
     pub fn mark_sent(&self, id: i64) -> Result<bool, String> {
         self.conn
