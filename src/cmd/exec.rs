@@ -47,6 +47,8 @@ struct StoreSink {
     store: Store,
     run_id: String,
     progress: Option<indicatif::ProgressBar>,
+    /// A step's message could not be queued: said once, not per step.
+    step_warned: bool,
 }
 
 impl ReadingSink for StoreSink {
@@ -74,15 +76,26 @@ impl ReadingSink for StoreSink {
         Ok(())
     }
 
-    fn step_ended(&mut self, step: &StepRecord) -> Result<(), String> {
+    fn step_ended(&mut self, step: &StepRecord) {
         let topic = format!(
             "runs/{}/steps/{}",
             crate::store::topic_level(&self.run_id),
             crate::store::topic_level(&step.id)
         );
-        self.store
+        if let Err(e) = self
+            .store
             .enqueue(&topic, &step_payload(&self.run_id, step))
-            .map(|_| ())
+            && !std::mem::replace(&mut self.step_warned, true)
+        {
+            let line = format!(
+                "warning: step {}'s outcome is not queued for the broker: {e}",
+                step.id
+            );
+            match &self.progress {
+                Some(bar) => bar.suspend(|| eprintln!("{line}")),
+                None => eprintln!("{line}"),
+            }
+        }
     }
 }
 
@@ -281,6 +294,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
         store,
         run_id: started.id.clone(),
         progress: progress.clone(),
+        step_warned: false,
     };
     let run_options = RunOptions {
         realtime: args.realtime,

@@ -268,9 +268,10 @@ pub trait ReadingSink {
     /// Keep the reading durably; `Err` (why, naming the file) fails the run.
     fn keep(&mut self, reading: &SinkReading) -> Result<(), String>;
     /// A step ended (done, skipped or failed), once per run of it: its
-    /// outcome goes out as it happens, not only at the run's end. `Err`
-    /// fails the run as for a reading.
-    fn step_ended(&mut self, step: &StepRecord) -> Result<(), String>;
+    /// outcome goes out as it happens, not only at the run's end. Not a
+    /// reason to stop the robot when it cannot be kept: the report and the
+    /// store's step rows at the run's end hold it too.
+    fn step_ended(&mut self, step: &StepRecord);
 }
 
 /// A reading on its way to the [`ReadingSink`].
@@ -524,10 +525,8 @@ impl Context for ExecContext<'_> {
         let failed = rec.status == StepStatus::Failed;
         if change.to != Status::Running
             && let Some(sink) = record.sink.as_mut()
-            && let Err(e) = sink.step_ended(rec)
-            && record.sink_error.is_none()
         {
-            record.sink_error = Some(e);
+            sink.step_ended(rec);
         }
         if change.to != Status::Running {
             if let Some(top) = record.top_level_index(i)
