@@ -92,6 +92,14 @@ enum Command {
         /// _CLIENT_KEY).
         #[arg(long, value_name = "PATH", requires = "publish")]
         mqtt_config: Option<PathBuf>,
+        /// Do not record run.mcap (README: Recording: MCAP for Foxglove).
+        #[arg(long)]
+        no_record: bool,
+    },
+    /// Print a run's step timeline from its recording (RUN/run.mcap).
+    Replay {
+        /// The run folder.
+        run: PathBuf,
     },
     /// Send the store's outbox (messages left unsent by `exec --publish`)
     /// to the broker. Exit 0 when all are sent, 1 when some remain.
@@ -180,6 +188,10 @@ enum Command {
     Bench {
         /// Missions to run; default: the ones `exec` can run to the end.
         missions: Vec<PathBuf>,
+        /// Instead, time each mission as `exec` runs it with run.mcap
+        /// recorded and without, and give the recording's size.
+        #[arg(long)]
+        record: bool,
     },
     /// Plan a route on a map (skeleton roadmap + A* + cubic spline), or run
     /// a Moving AI benchmark scenario file with --scen.
@@ -221,6 +233,10 @@ enum Command {
         /// Write a picture of the map and the trajectory.
         #[arg(long, value_name = "OUT.png")]
         png: Option<PathBuf>,
+        /// Record the mapping for Foxglove: scans, poses, the growing and
+        /// the final map.
+        #[arg(long, value_name = "OUT.mcap")]
+        mcap: Option<PathBuf>,
         /// Optimise a 2D g2o pose graph (VERTEX_SE2 / EDGE_SE2).
         #[arg(long, value_name = "GRAPH.g2o", conflicts_with_all = ["log", "score"])]
         optimize: Option<PathBuf>,
@@ -672,7 +688,14 @@ pub fn main() -> ExitCode {
             json,
             robot,
         }),
-        Command::Bench { missions } => crate::cmd::bench::run(&missions),
+        Command::Bench {
+            missions,
+            record: false,
+        } => crate::cmd::bench::run(&missions),
+        Command::Bench {
+            missions,
+            record: true,
+        } => crate::cmd::bench::run_record(&missions),
         Command::Plan {
             scen: Some(scen),
             json,
@@ -726,6 +749,7 @@ pub fn main() -> ExitCode {
             poses,
             graph,
             png,
+            mcap,
             optimize,
             score,
             time_offset,
@@ -743,6 +767,7 @@ pub fn main() -> ExitCode {
                 poses,
                 graph,
                 png,
+                mcap,
                 prior,
                 icp,
                 json,
@@ -768,6 +793,7 @@ pub fn main() -> ExitCode {
             store,
             publish,
             mqtt_config,
+            no_record,
         } => crate::cmd::exec::exec(crate::cmd::exec::ExecArgs {
             mission,
             sim,
@@ -782,7 +808,9 @@ pub fn main() -> ExitCode {
             store,
             publish,
             mqtt_config,
+            no_record,
         }),
+        Command::Replay { run } => crate::cmd::replay::run(&run),
         Command::Publish {
             pending: _,
             publish,

@@ -69,6 +69,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
                 interrupt: Arc::new(AtomicBool::new(false)),
                 progress: None,
                 truth_layout: Some(truth_layout),
+                record: false,
             };
             let report = match run_loop::run(
                 &checked,
@@ -98,6 +99,98 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
             sim_s,
             cells[0],
             cells[1]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    worst
+}
+
+/// `rover bench --record`: each mission as `exec` runs it (camera on),
+/// with `run.mcap` recorded and without, one after the other on the same
+/// seed: the wall time of each run and the recording's size.
+pub fn run_record(missions: &[PathBuf]) -> Outcome {
+    let defaults = [
+        PathBuf::from("missions/known-sensors.mis"),
+        PathBuf::from("missions/route.mis"),
+        PathBuf::from("missions/test-course.mis"),
+        PathBuf::from("missions/plant.mis"),
+    ];
+    let missions = if missions.is_empty() {
+        &defaults[..]
+    } else {
+        missions
+    };
+    let scratch = std::env::temp_dir().join(format!("rover-bench-record-{}", std::process::id()));
+    println!(
+        "{:<32} {:>8} {:>12} {:>12} {:>9} {:>10}",
+        "mission", "sim s", "wall s off", "wall s on", "cost", "run.mcap"
+    );
+    let mut worst = Outcome::Ok;
+    for mission in missions {
+        let source = match read_mission(mission) {
+            Ok(s) => s,
+            Err(o) => return o,
+        };
+        let checked = match check::check_source(&source) {
+            Ok(c) => c,
+            Err(diags) => {
+                eprint_diags(&diags, Some(&source));
+                return Outcome::Invalid;
+            }
+        };
+        let mut wall_s = [0.0; 2];
+        let mut sim_s = 0.0;
+        let mut size_bytes = 0;
+        for (i, record) in [false, true].into_iter().enumerate() {
+            let (mut sim, truth_layout) =
+                match simulator(&checked, mission, None, None, None, true) {
+                    Ok(s) => s,
+                    Err(o) => return o,
+                };
+            let stem = mission
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let mut dir = match RunDir::create(&scratch, &stem) {
+                Ok(d) => d,
+                Err(e) => return usage(format!("cannot create {}: {e}", scratch.display())),
+            };
+            let options = RunOptions {
+                realtime: false,
+                interrupt: Arc::new(AtomicBool::new(false)),
+                progress: None,
+                truth_layout: Some(truth_layout),
+                record,
+            };
+            let report = match run_loop::run(
+                &checked,
+                &source.text,
+                &mut sim,
+                &mut dir,
+                None,
+                &options,
+                None,
+            ) {
+                Ok(r) => r,
+                Err(e) => return usage(e),
+            };
+            if report.outcome != RunOutcome::Succeeded {
+                worst = Outcome::Invalid;
+            }
+            sim_s = report.sim_time_s;
+            wall_s[i] = report.wall_time_s;
+            if record {
+                size_bytes = std::fs::metadata(dir.path.join("run.mcap")).map_or(0, |m| m.len());
+            }
+        }
+        println!(
+            "{:<32} {:>8.1} {:>12.2} {:>12.2} {:>8.1}% {:>7.1} MB",
+            mission.display(),
+            sim_s,
+            wall_s[0],
+            wall_s[1],
+            100.0 * (wall_s[1] - wall_s[0]) / wall_s[0].max(1e-9),
+            size_bytes as f64 / 1e6
         );
     }
     let _ = std::fs::remove_dir_all(&scratch);

@@ -39,6 +39,8 @@ pub struct ExecArgs {
     pub publish: Option<String>,
     /// A YAML file with the broker's `username` and `password`.
     pub mqtt_config: Option<PathBuf>,
+    /// Do not record `run.mcap`.
+    pub no_record: bool,
 }
 
 /// Each reading into the store, then a line on stdout: a printed
@@ -287,6 +289,7 @@ pub fn exec(args: ExecArgs) -> Outcome {
         interrupt,
         progress,
         truth_layout,
+        record: !args.no_record,
     };
     let report = match run(
         &checked,

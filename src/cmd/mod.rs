@@ -17,6 +17,7 @@ pub mod picture;
 pub mod plan;
 pub mod publish;
 pub mod readings;
+pub mod replay;
 pub mod scen;
 pub mod sim_device;
 pub mod skeleton;

@@ -8,6 +8,7 @@
 use crate::cmd::picture::Picture;
 use crate::exit::Outcome;
 use crate::map::Map;
+use crate::recording::MappingRecorder;
 use crate::robot::Pose2;
 use crate::slam::icp::IcpMetric;
 use crate::slam::log::{self, Log, LogFormat};
@@ -24,6 +25,8 @@ pub struct SlamArgs {
     /// The keyframe pose graph, as g2o.
     pub graph: Option<PathBuf>,
     pub png: Option<PathBuf>,
+    /// Record the mapping as MCAP for Foxglove.
+    pub mcap: Option<PathBuf>,
     /// `odometry`, `constant-velocity` or `zero` (see [`MotionPrior`]).
     pub prior: String,
     /// `point-to-line` or `point-to-point`.
@@ -96,11 +99,24 @@ pub struct Replay {
 
 /// Runs SLAM over a parsed log.
 pub fn replay(log: Log, opts: MapperOptions) -> Replay {
+    replay_recorded(log, opts, None)
+}
+
+/// Runs SLAM over a parsed log, recording each step into `mcap` (its time
+/// counts in `slam_s`); the recording is finished by the caller.
+pub fn replay_recorded(
+    log: Log,
+    opts: MapperOptions,
+    mut mcap: Option<&mut MappingRecorder>,
+) -> Replay {
     let use_odom = opts.prior == MotionPrior::Odometry;
     let mut mapper = Mapper::new(opts);
     let start = Instant::now();
     for s in &log.scans {
         mapper.add_scan(use_odom.then_some(s.odom), &s.scan);
+        if let Some(m) = mcap.as_deref_mut() {
+            m.scan(s.stamp_s, &s.scan, &mapper);
+        }
     }
     mapper.finish();
     let slam_s = start.elapsed().as_secs_f64();
@@ -194,7 +210,28 @@ pub fn run_log(args: SlamArgs) -> Outcome {
         opts.icp.metric = IcpMetric::PointToPoint;
     }
     let prior_used = opts.prior;
-    let r = replay(log, opts);
+    // Started before the replay, so an unwritable path fails at once.
+    let mut mcap = match &args.mcap {
+        None => None,
+        Some(path) => {
+            let first_s = log.scans.first().map_or(0.0, |s| s.stamp_s);
+            match MappingRecorder::create(path, first_s, log.duration_s(), opts.preprocess.mount) {
+                Ok(m) => Some(m),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return Outcome::IoError;
+                }
+            }
+        }
+    };
+    let r = replay_recorded(log, opts, mcap.as_mut());
+    if let Some(m) = mcap.as_mut() {
+        let last_s = r.log.scans.last().map_or(0.0, |s| s.stamp_s);
+        if let Err(e) = m.finish(last_s, &r.grid, &r.poses) {
+            eprintln!("error: {e}");
+            return Outcome::IoError;
+        }
+    }
 
     // Outputs: map bundle, poses, picture.
     if let Some(out) = &args.out {

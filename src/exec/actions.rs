@@ -120,6 +120,7 @@ impl Goto {
         ctx.record.run.trace(&serde_json::json!({
             "t": now, "event": "route", "to": self.label, "points_m": points,
         }));
+        ctx.record.mcap.path(now, &self.label, &path);
         let follower = match ctx.follower(path) {
             Ok(f) => f,
             Err(e) => {

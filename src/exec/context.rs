@@ -304,6 +304,8 @@ pub struct RunRecord<'a> {
     /// Sensors each top-level `for each sensor` has finished.
     pub visited_sensors: HashMap<usize, Vec<String>>,
     pub checkpoint_due: bool,
+    /// `run.mcap`, for Foxglove (off with `--no-record` and in `rover bench`).
+    pub mcap: crate::recording::RunRecorder,
 }
 
 impl RunRecord<'_> {
@@ -483,6 +485,14 @@ impl Context for ExecContext<'_> {
             "t": t, "event": "status", "node": change.node.0, "name": change.name,
             "from": change.from.map(status_name), "to": status_name(change.to), "reason": change.reason,
         }));
+        record.mcap.node_status(
+            t,
+            change.node.0,
+            change.name,
+            change.from.map(status_name),
+            status_name(change.to),
+            change.reason,
+        );
         if change.to != Status::Running
             && let Some((top, _)) = tree.for_each_blocks.get(change.name)
             && let Some(sensor) = tree.blackboard.get(CURRENT_SENSOR)
@@ -521,6 +531,9 @@ impl Context for ExecContext<'_> {
             rec.runs += 1;
         }
         let failed = rec.status == StepStatus::Failed;
+        if change.to != Status::Running {
+            record.mcap.step_ended(t, rec);
+        }
         if change.to != Status::Running
             && let Some(sink) = record.sink.as_mut()
             && let Err(e) = sink.step_ended(rec)

@@ -169,6 +169,7 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
             "t": t, "event": "sightings", "frame_s": frame.stamp_s,
             "xyz_score": placed,
         }));
+        ctx.record.mcap.sightings(t, &placed);
     }
 }
 
@@ -248,6 +249,7 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
             "t": t, "event": "sensor_detected", "id": id, "x_m": tr.x_m, "y_m": tr.y_m,
             "z_m": tr.z_m, "sigma_m": tr.sigma_m, "sightings": tr.sightings, "score": tr.mean_score,
         }));
+        ctx.record.mcap.sensor(t, &id, [tr.x_m, tr.y_m, tr.z_m], true);
         new_ids.push(id);
     }
     // New sensors join every `for each sensor`, after the known ones.

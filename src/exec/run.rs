@@ -11,6 +11,7 @@ use crate::bundle::Bundle;
 use crate::localize::WheelOdometry;
 use crate::mission::check::Checked;
 use crate::plan::ObstacleLayer;
+use crate::recording::RunRecorder;
 use crate::robot::Robot;
 use crate::robot::{Health, Pose2};
 use std::rc::Rc;
@@ -35,6 +36,8 @@ pub struct RunOptions {
     pub progress: Option<indicatif::ProgressBar>,
     /// The simulator's true layout, for scoring maps `map room` builds.
     pub truth_layout: Option<crate::map::OccupancyGrid>,
+    /// Record `run.mcap` in the run folder (`--no-record` turns it off).
+    pub record: bool,
 }
 
 /// Where a resumed run picks up.
@@ -138,6 +141,19 @@ pub fn run(
             return Ok(report);
         }
     };
+    // The recording starts with the robot's time; failing to start it is a
+    // warning, never a reason not to run.
+    let mut record_warning = None;
+    let mcap = if options.record {
+        let path = crate::recording::run_mcap_path(&run_dir.path);
+        RunRecorder::create(&path, robot.now_s()).unwrap_or_else(|e| {
+            eprintln!("warning: {e}; the run is not recorded");
+            record_warning = Some(format!("not recorded: {e}"));
+            RunRecorder::off()
+        })
+    } else {
+        RunRecorder::off()
+    };
     let mut ctx = ExecContext {
         settings: Settings {
             profile,
@@ -192,6 +208,7 @@ pub fn run(
                 c.visited_sensors.iter().cloned().collect()
             }),
             checkpoint_due: false,
+            mcap,
         },
         tree: TreeBook {
             blackboard,
@@ -228,6 +245,10 @@ pub fn run(
     let mut next_pose_trace = t0;
     let mut max_position_error_m: Option<f64> = None;
     ctx.update_odometry();
+    if let Some(w) = record_warning {
+        ctx.record.log(t0, w);
+    }
+    record_start(&mut ctx, t0);
 
     let mut store_failed = false;
     let (outcome, reason) = loop {
@@ -307,6 +328,7 @@ pub fn run(
         if (looking || floor)
             && let Some(frame) = ctx.link.robot.take_frame()
         {
+            ctx.record.mcap.frame(&frame);
             if looking {
                 super::looking::process_frame(&mut ctx, &frame);
             }
@@ -318,8 +340,12 @@ pub fn run(
             let nav = &mut ctx.nav;
             nav.modules.localizer.set_map(&nav.bundle.map.grid);
             nav.obstacles = ObstacleLayer::new(&nav.bundle.map.grid);
+            ctx.record.mcap.map(now, &nav.bundle.map.grid);
         }
         let scan = ctx.link.robot.take_scan();
+        if let Some(s) = &scan {
+            ctx.record.mcap.scan(s);
+        }
         if ctx.nav.mapping {
             if scan.is_some() {
                 ctx.nav.latest_scan = scan;
@@ -360,6 +386,11 @@ pub fn run(
                 let e = ((t.x_m - est.x_m).powi(2) + (t.y_m - est.y_m).powi(2)).sqrt();
                 max_position_error_m = Some(max_position_error_m.map_or(e, |m: f64| m.max(e)));
             }
+            let truth_in_map = ctx.true_pose();
+            let nav = &ctx.nav;
+            let mcap = &mut ctx.record.mcap;
+            mcap.poses(now, est, truth_in_map);
+            mcap.obstacles(now, &nav.obstacles, &nav.bundle.map.grid, false);
             let wheels = [ctx.link.commanded_mps.0, ctx.link.commanded_mps.1];
             ctx.record.run.trace(&serde_json::json!({ "t": now, "event": "pose", "estimated": est, "true": truth, "wheels_mps": wheels, "cross_track_error_m": ctx.record.cross_track_error_m }));
             if let Some(bar) = &options.progress {
@@ -394,6 +425,7 @@ pub fn run(
         bar.finish_and_clear();
     }
     let sim_time_s = sim_before + ctx.link.robot.now_s() - t0;
+    record_end(&mut ctx);
     // After a store failure the last checkpoint stands: this tick's policy
     // may have skipped the sensor whose reading was lost, and a resume must
     // read it again.
@@ -441,6 +473,41 @@ pub fn run(
     };
     ctx.record.run.write_report(&report)?;
     Ok(report)
+}
+
+/// The recording's first messages: the map, the fixed frames, the sensors
+/// known so far and where the robot starts.
+fn record_start(ctx: &mut ExecContext, t0: f64) {
+    let mcap = &mut ctx.record.mcap;
+    if !mcap.is_on() {
+        return;
+    }
+    let nav = &ctx.nav;
+    mcap.map(t0, &nav.bundle.map.grid);
+    mcap.fixed_frames(t0, ctx.settings.profile);
+    for s in &nav.bundle.places.sensors {
+        mcap.sensor(t0, &s.id, [s.x_m, s.y_m, s.z_m], false);
+    }
+    for d in &nav.sensors.detected {
+        mcap.sensor(t0, &d.id, [d.x_m, d.y_m, d.z_m], true);
+    }
+    let truth = ctx.true_pose();
+    ctx.record.mcap.poses(t0, ctx.nav.pose(), truth);
+}
+
+/// The last pose and obstacles, then the file is finished (a recording
+/// cut short says so in the run's log).
+fn record_end(ctx: &mut ExecContext) {
+    let now = ctx.link.robot.now_s();
+    let truth = ctx.true_pose();
+    let (nav, record) = (&ctx.nav, &mut ctx.record);
+    record.mcap.poses(now, nav.pose(), truth);
+    record
+        .mcap
+        .obstacles(now, &nav.obstacles, &nav.bundle.map.grid, true);
+    if let Some(w) = record.mcap.finish() {
+        record.log(now, w);
+    }
 }
 
 /// After a stop, let the robot coast to a standstill (up to 1.5 s),
