@@ -151,7 +151,13 @@ fn every_topic_has_its_schema_and_the_run_s_message_counts() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| format!("[{}] {}", s["id"].as_str().unwrap(), s["text"].as_str().unwrap()))
+        .map(|s| {
+            format!(
+                "[{}] {}",
+                s["id"].as_str().unwrap(),
+                s["text"].as_str().unwrap()
+            )
+        })
         .collect();
     let ends = events(trace, "status")
         .filter(|e| e["to"] != "running")
@@ -177,7 +183,10 @@ fn every_topic_has_its_schema_and_the_run_s_message_counts() {
         assert_eq!(last["text"], s["text"]);
     }
     // Every node status change, as the trace has them.
-    assert_eq!(count(read, "/bt/status"), events(trace, "status").count() as u64);
+    assert_eq!(
+        count(read, "/bt/status"),
+        events(trace, "status").count() as u64
+    );
     // Poses at the trace's rate, plus the start and the end.
     let poses = events(trace, "pose").count() as u64;
     assert_eq!(count(read, "/pose/estimate"), poses + 2);
@@ -267,7 +276,11 @@ fn replay_refuses_bad_recordings_naming_the_file() {
     std::fs::write(text.join("run.mcap"), "{\"not\": \"mcap\"}\n").unwrap();
     let r = rover(&["replay", text.to_str().unwrap()]);
     assert_eq!(r.code, 1, "{}", r.stderr);
-    assert!(r.stderr.contains("text/run.mcap: not an MCAP file"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("text/run.mcap: not an MCAP file"),
+        "{}",
+        r.stderr
+    );
 
     // Corrupt inside, whole at both ends: a clear error, no panic.
     let mut flipped = bytes.clone();
@@ -333,6 +346,26 @@ fn an_interrupted_run_leaves_a_finished_recording() {
     let read = read_back(&dir.join("run.mcap"));
     assert!(count(&read, "/scan") > 0, "{read}");
     assert!(count(&read, "/pose/estimate") > 0, "{read}");
+    let r = rover(&["replay", dir.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+
+    // The resumed run records run-2.mcap; onto a full disk (/dev/full),
+    // recording stops with a warning and the robot goes on to the end.
+    std::os::unix::fs::symlink("/dev/full", dir.join("run-2.mcap.part")).unwrap();
+    let r = rover(&["exec", "--resume", dir.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr.contains("warning: recording stopped"),
+        "{}",
+        r.stderr
+    );
+    let rep = report(&dir);
+    assert_eq!(rep["outcome"], "succeeded");
+    let log = rep["log"].to_string();
+    assert!(log.contains("recording stopped"), "{log}");
+    assert!(!dir.join("run-2.mcap").exists());
+    assert!(!dir.join("run-2.mcap.part").exists());
+    // The first part is still read back.
     let r = rover(&["replay", dir.to_str().unwrap()]);
     assert_eq!(r.code, 0, "{}", r.stderr);
 }

@@ -142,11 +142,11 @@ pub fn run_record(missions: &[PathBuf]) -> Outcome {
         let mut sim_s = 0.0;
         let mut size_bytes = 0;
         for (i, record) in [false, true].into_iter().enumerate() {
-            let (mut sim, truth_layout) =
-                match simulator(&checked, mission, None, None, None, true) {
-                    Ok(s) => s,
-                    Err(o) => return o,
-                };
+            let (mut sim, truth_layout) = match simulator(&checked, mission, None, None, None, true)
+            {
+                Ok(s) => s,
+                Err(o) => return o,
+            };
             let stem = mission
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -140,9 +140,12 @@ impl MapRoom {
         self.last_set = ctx.pose();
     }
 
-    fn rebuild(&mut self) {
+    /// The live map, also recorded as it grows (`/map`).
+    fn rebuild(&mut self, ctx: &mut Ctx) {
         if let Some(mapper) = self.mapper.as_mut() {
-            self.map = Some(mapper.live_map());
+            let map = mapper.live_map();
+            ctx.record.mcap.map(ctx.link.now_s(), &map);
+            self.map = Some(map);
         }
     }
 
@@ -194,7 +197,7 @@ impl MapRoom {
     /// Pick the nearest reachable frontier and start driving to it; none
     /// left: the room is mapped.
     fn choose(&mut self, ctx: &mut Ctx) -> Status {
-        self.rebuild();
+        self.rebuild(ctx);
         let Some(grid) = self.map.as_ref() else {
             return Status::Running; // no scan yet
         };
@@ -371,7 +374,7 @@ impl MapRoom {
                     *replan_at_s = now + REPLAN_EVERY_S;
                     let (goal, rest) =
                         (*goal_m, follower.path()[follower.target_index()..].to_vec());
-                    self.rebuild();
+                    self.rebuild(ctx);
                     if !self.still_worth_it(ctx, goal, &rest) {
                         ctx.stop();
                         self.state = State::Choose;

@@ -249,7 +249,9 @@ pub fn conclude(ctx: &mut ExecContext, step: &str) -> String {
             "t": t, "event": "sensor_detected", "id": id, "x_m": tr.x_m, "y_m": tr.y_m,
             "z_m": tr.z_m, "sigma_m": tr.sigma_m, "sightings": tr.sightings, "score": tr.mean_score,
         }));
-        ctx.record.mcap.sensor(t, &id, [tr.x_m, tr.y_m, tr.z_m], true);
+        ctx.record
+            .mcap
+            .sensor(t, &id, [tr.x_m, tr.y_m, tr.z_m], true);
         new_ids.push(id);
     }
     // New sensors join every `for each sensor`, after the known ones.

@@ -61,7 +61,8 @@ impl MappingRecorder {
         }
         let ns = self.clock.ns(stamp_s);
         let pose = mapper.pose();
-        self.file.write(&fx::SCAN, ns, &fx::laser_scan(ns, fx::LASER_FRAME, scan));
+        self.file
+            .write(&fx::SCAN, ns, &fx::laser_scan(ns, fx::LASER_FRAME, scan));
         self.file.write(
             &fx::TF,
             ns,
@@ -75,7 +76,8 @@ impl MappingRecorder {
         if stamp_s >= self.next_map_s {
             self.next_map_s = stamp_s + self.map_period_s;
             let grid = mapper.build_map();
-            self.file.write(&fx::MAP, ns, &fx::grid(ns, fx::MAP_FRAME, &grid));
+            self.file
+                .write(&fx::MAP, ns, &fx::grid(ns, fx::MAP_FRAME, &grid));
         }
     }
 
@@ -87,7 +89,8 @@ impl MappingRecorder {
         trajectory: &[Pose2],
     ) -> Result<(), String> {
         let ns = self.clock.ns(stamp_s);
-        self.file.write(&fx::MAP, ns, &fx::grid(ns, fx::MAP_FRAME, grid));
+        self.file
+            .write(&fx::MAP, ns, &fx::grid(ns, fx::MAP_FRAME, grid));
         let line: Vec<[f64; 3]> = trajectory.iter().map(|p| [p.x_m, p.y_m, 0.05]).collect();
         let entity = Entity {
             id: "trajectory",

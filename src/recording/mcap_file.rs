@@ -140,14 +140,9 @@ impl McapFile {
                 .and_then(|_| {
                     let mut inner = w.into_inner();
                     std::io::Write::flush(&mut inner).map_err(|e| io_reason(&e))?;
-                    inner
-                        .get_ref()
-                        .sync_all()
-                        .map_err(|e| io_reason(&e))
+                    inner.get_ref().sync_all().map_err(|e| io_reason(&e))
                 })
-                .and_then(|()| {
-                    std::fs::rename(&self.part, &self.path).map_err(|e| io_reason(&e))
-                });
+                .and_then(|()| std::fs::rename(&self.part, &self.path).map_err(|e| io_reason(&e)));
             if let Err(e) = done {
                 self.fail(format!("{}: {e}", self.part.display()));
             }

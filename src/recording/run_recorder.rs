@@ -59,7 +59,12 @@ impl RunRecorder {
         })
     }
 
-    fn write(&mut self, topic: &fx::Topic, t_s: f64, message: impl FnOnce(u64) -> serde_json::Value) {
+    fn write(
+        &mut self,
+        topic: &fx::Topic,
+        t_s: f64,
+        message: impl FnOnce(u64) -> serde_json::Value,
+    ) {
         if let Some(f) = self.file.as_mut().filter(|f| f.is_open()) {
             let ns = self.clock.ns(t_s);
             f.write(topic, ns, &message(ns));
@@ -134,7 +139,13 @@ impl RunRecorder {
     /// The obstacle layer (100 obstacle, 0 not), when its count changed,
     /// at most every [`OBSTACLES_PERIOD_S`]; `force` sends it regardless of
     /// the period (the run's end).
-    pub fn obstacles(&mut self, t_s: f64, layer: &ObstacleLayer, grid: &OccupancyGrid, force: bool) {
+    pub fn obstacles(
+        &mut self,
+        t_s: f64,
+        layer: &ObstacleLayer,
+        grid: &OccupancyGrid,
+        force: bool,
+    ) {
         if !self.is_on() || (!force && t_s < self.next_obstacles_s) {
             return;
         }
@@ -179,7 +190,11 @@ impl RunRecorder {
 
     /// A sensor in the scene: known (from the places file) or detected.
     pub fn sensor(&mut self, t_s: f64, id: &str, at: [f64; 3], detected: bool) {
-        let colour = if detected { DETECTED_SENSOR } else { KNOWN_SENSOR };
+        let colour = if detected {
+            DETECTED_SENSOR
+        } else {
+            KNOWN_SENSOR
+        };
         let entity_id = format!("sensor/{id}");
         self.write(&fx::SCENE, t_s, |ns| {
             fx::scene_update(vec![fx::scene_entity(

@@ -68,7 +68,9 @@ pub fn read_steps(path: &Path) -> Result<Vec<StepOutcome>, TimelineError> {
         .map_err(|e| TimelineError::Io(path.to_path_buf(), crate::yaml::io_reason(&e)))?;
     let invalid = |why: String| TimelineError::Invalid(path.to_path_buf(), why);
     if !bytes.starts_with(mcap::MAGIC) {
-        return Err(invalid("not an MCAP file (it does not start with MCAP's magic bytes)".into()));
+        return Err(invalid(
+            "not an MCAP file (it does not start with MCAP's magic bytes)".into(),
+        ));
     }
     // A recording cut off (a killed run, a full disk) has no footer and no
     // closing magic: refused as a whole, not read up to the cut.
