@@ -95,39 +95,48 @@ impl McapFile {
     /// Write one message; the topic's schema and channel are added at its
     /// first message, so a topic with none (no camera) is not in the file.
     pub fn write(&mut self, topic: &Topic, log_time_ns: u64, message: &serde_json::Value) {
-        let Some(w) = self.writer.as_mut() else {
+        if self.writer.is_none() {
             return;
-        };
-        let result = (|| -> Result<(), mcap::McapError> {
-            let channel = match self.channels.get(topic.name) {
-                Some(&c) => c,
-                None => {
-                    let schema = serde_json::to_vec(&(topic.schema.json)())
-                        .expect("a JSON value serializes");
-                    let s = w.add_schema(topic.schema.name, "jsonschema", &schema)?;
-                    let c = w.add_channel(s, topic.name, "json", &BTreeMap::new())?;
-                    self.channels.insert(topic.name, c);
-                    c
-                }
-            };
-            let data = serde_json::to_vec(message).expect("a JSON value serializes");
-            w.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: channel,
-                    sequence: self.sequence,
-                    log_time: log_time_ns,
-                    publish_time: log_time_ns,
-                },
-                &data,
-            )
-        })();
-        match result {
+        }
+        match self.try_write(topic, log_time_ns, message) {
             Ok(()) => {
                 self.sequence = self.sequence.wrapping_add(1);
                 *self.counts.entry(topic.name).or_default() += 1;
             }
             Err(e) => self.fail(format!("{}: {e}", self.part.display())),
         }
+    }
+
+    fn try_write(
+        &mut self,
+        topic: &Topic,
+        log_time_ns: u64,
+        message: &serde_json::Value,
+    ) -> Result<(), mcap::McapError> {
+        let Some(w) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        let channel = match self.channels.get(topic.name) {
+            Some(&c) => c,
+            None => {
+                let schema =
+                    serde_json::to_vec(&(topic.schema.json)()).expect("a JSON value serializes");
+                let s = w.add_schema(topic.schema.name, "jsonschema", &schema)?;
+                let c = w.add_channel(s, topic.name, "json", &BTreeMap::new())?;
+                self.channels.insert(topic.name, c);
+                c
+            }
+        };
+        let data = serde_json::to_vec(message).expect("a JSON value serializes");
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: self.sequence,
+                log_time: log_time_ns,
+                publish_time: log_time_ns,
+            },
+            &data,
+        )
     }
 
     /// Close the file: summary, footer, then the rename. Idempotent;

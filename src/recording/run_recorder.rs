@@ -19,6 +19,9 @@ pub const OBSTACLES_PERIOD_S: f64 = 1.0;
 pub const CAMERA_PERIOD_S: f64 = 1.0;
 /// JPEG quality of the recorded frames.
 pub const JPEG_QUALITY: u8 = 70;
+/// Frames are recorded at 1/this of the camera's width and height: JPEG
+/// encoding at full size was a fifth of a simulated run's time (perf).
+pub const CAMERA_DOWNSCALE: usize = 2;
 /// Sightings stay in the scene this long.
 pub const SIGHTING_LIFETIME_S: f64 = 2.0;
 
@@ -172,15 +175,15 @@ impl RunRecorder {
             return;
         }
         self.next_frame_s = frame.stamp_s + CAMERA_PERIOD_S;
+        let (w, h, rgb) = downscale(frame, CAMERA_DOWNSCALE);
+        // A frame whose buffer does not match its size is skipped (the
+        // encoder would panic on it), not a reason to stop.
+        if w == 0 || h == 0 || rgb.len() != w * h * 3 {
+            return;
+        }
         let mut jpeg = Vec::new();
         let encoded = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, JPEG_QUALITY)
-            .encode(
-                &frame.rgb,
-                frame.width as u32,
-                frame.height as u32,
-                image::ExtendedColorType::Rgb8,
-            );
-        // A frame of the wrong size is skipped, not a reason to stop.
+            .encode(&rgb, w as u32, h as u32, image::ExtendedColorType::Rgb8);
         if encoded.is_ok() {
             self.write(&fx::CAMERA, frame.stamp_s, |ns| {
                 fx::compressed_image(ns, fx::CAMERA_FRAME, "jpeg", &jpeg)
@@ -289,6 +292,31 @@ impl RunRecorder {
     pub fn finish(&mut self) -> Option<String> {
         self.file.as_mut()?.finish().err()
     }
+}
+
+/// The frame box-averaged over `k` × `k` pixels (empty when its buffer
+/// does not match its size).
+fn downscale(frame: &CameraFrame, k: usize) -> (usize, usize, Vec<u8>) {
+    let (w, h) = (frame.width / k, frame.height / k);
+    if w == 0 || h == 0 || frame.rgb.len() != frame.width * frame.height * 3 {
+        return (w, h, Vec::new());
+    }
+    let mut out = Vec::with_capacity(w * h * 3);
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                let mut sum = 0u32;
+                for dy in 0..k {
+                    let row = (y * k + dy) * frame.width;
+                    for dx in 0..k {
+                        sum += u32::from(frame.rgb[(row + x * k + dx) * 3 + c]);
+                    }
+                }
+                out.push((sum / (k * k) as u32) as u8);
+            }
+        }
+    }
+    (w, h, out)
 }
 
 /// Where a run's recording goes: `run.mcap`, or `run-2.mcap`, … for a
