@@ -207,7 +207,7 @@ fn every_topic_has_its_schema_and_the_run_s_message_counts() {
     assert!(places.contains("sensors"));
     let routes = events(trace, "route").count() as u64;
     assert!(routes > 0);
-    assert!(count(read, "/scene") >= routes + 1, "{read}");
+    assert!(count(read, "/scene") > routes, "{read}");
 }
 
 #[test]
