@@ -28,6 +28,36 @@ enum Command {
         /// Print the plan summary and diagnostics as JSON on stdout.
         #[arg(long)]
         json: bool,
+        /// Also draw the planned route on the map, as a PNG.
+        #[arg(long, value_name = "OUT")]
+        png: Option<PathBuf>,
+    },
+    /// Draw a map bundle as a PNG: places, zones, keepout and sensors; with
+    /// --mission its planned route; with --run the driven path (true and
+    /// estimated), the obstacles seen and the sensors detected.
+    Render {
+        /// The map bundle's .yaml.
+        map: PathBuf,
+        /// A mission on this map: its route, planned as `rover check` plans it.
+        #[arg(long, value_name = "MISSION")]
+        mission: Option<PathBuf>,
+        /// A run folder (runs/<timestamp>-<mission>/).
+        #[arg(long, value_name = "RUN")]
+        run: Option<PathBuf>,
+        #[arg(long, value_name = "OUT")]
+        png: PathBuf,
+    },
+    /// Write a run's report: one self-contained HTML page (outcome, steps,
+    /// map, readings, trends, tracking plots, timing) that needs no network.
+    Report {
+        /// The run folder (runs/<timestamp>-<mission>/).
+        run: PathBuf,
+        /// Where to write it; default RUN/report.html.
+        #[arg(long, value_name = "OUT")]
+        html: Option<PathBuf>,
+        /// The readings store for the trend plots; default as `rover exec`.
+        #[arg(long, value_name = "PATH")]
+        store: Option<PathBuf>,
     },
     /// Rewrite missions in canonical form (comments are kept).
     Fmt {
@@ -553,7 +583,18 @@ pub fn main() -> ExitCode {
         }
     };
     let outcome = match cli.command {
-        Command::Check { mission, json } => crate::cmd::check::run(&mission, json),
+        Command::Check { mission, json, png } => {
+            crate::cmd::check::run(&mission, json, png.as_deref())
+        }
+        Command::Render {
+            map,
+            mission,
+            run,
+            png,
+        } => crate::cmd::render::run(&map, mission.as_deref(), run.as_deref(), &png),
+        Command::Report { run, html, store } => {
+            crate::cmd::report::run(&run, html.as_deref(), store.as_deref())
+        }
         Command::Fmt { missions, check } => crate::cmd::fmt::run(&missions, check),
         Command::Map {
             command: MapCommand::Info { map, json },

@@ -24,6 +24,7 @@ pub mod mqtt;
 pub mod places;
 pub mod plan;
 pub mod profile;
+pub mod report;
 pub mod robot;
 pub mod sim;
 pub mod slam;

@@ -6,7 +6,7 @@ use crate::mission::{check, summary};
 use crate::units::human_duration;
 use std::path::Path;
 
-pub fn run(path: &Path, json: bool) -> Outcome {
+pub fn run(path: &Path, json: bool, png: Option<&Path>) -> Outcome {
     let source = match read_mission(path) {
         Ok(s) => s,
         Err(o) => return o,
@@ -27,7 +27,10 @@ pub fn run(path: &Path, json: bool) -> Outcome {
                 eprint_diags(&checked.warnings, Some(&source));
                 print!("{}", render_summary(&s, checked.warnings.len()));
             }
-            Outcome::Ok
+            match png {
+                Some(out) => super::render::check_png(&checked, out),
+                None => Outcome::Ok,
+            }
         }
         Err(diags) => {
             if json {

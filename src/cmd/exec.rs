@@ -615,7 +615,12 @@ fn summary(r: &Report, dir: &Path) -> String {
             StepStatus::Done => "done",
             StepStatus::Skipped => "skipped",
             StepStatus::Failed => "failed",
+            StepStatus::Interrupted => "interrupted",
         };
+        let progress = s
+            .progress
+            .map(|p| format!(" after {:.1} m, {}", p.distance_m, human_duration(p.time_s)))
+            .unwrap_or_default();
         let runs = if s.runs > 1 {
             format!(" ({} runs)", s.runs)
         } else {
@@ -628,7 +633,7 @@ fn summary(r: &Report, dir: &Path) -> String {
             .unwrap_or_default();
         let _ = writeln!(
             out,
-            "  {:>4}  {}{:<40} {status}{runs}{reason}",
+            "  {:>4}  {}{:<40} {status}{progress}{runs}{reason}",
             s.line,
             "  ".repeat(depth),
             s.text

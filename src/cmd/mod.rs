@@ -17,6 +17,8 @@ pub mod picture;
 pub mod plan;
 pub mod publish;
 pub mod readings;
+pub mod render;
+pub mod report;
 pub mod scen;
 pub mod sim_device;
 pub mod skeleton;

@@ -202,7 +202,7 @@ pub fn plot(sensor: &str, png: &Path, store: Option<&Path>) -> Outcome {
 }
 
 /// The trend as PNG bytes: `points` are (ms since the epoch, value).
-fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, String> {
+pub(crate) fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<Vec<u8>, String> {
     use plotters::prelude::*;
     // Registering again replaces the same font; an error means the shipped one is broken.
     plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)

@@ -478,6 +478,7 @@ impl Context for ExecContext<'_> {
 
     fn on_status_change(&mut self, change: &StatusChange<'_>) {
         let t = self.link.robot.now_s();
+        let odometry_m = self.nav.odometry.distance_m();
         let (tree, record) = (&mut self.tree, &mut self.record);
         record.run.trace(&serde_json::json!({
             "t": t, "event": "status", "node": change.node.0, "name": change.name,
@@ -502,6 +503,8 @@ impl Context for ExecContext<'_> {
             Status::Running => {
                 rec.status = StepStatus::Running;
                 rec.runs += 1;
+                rec.started_at = Some((t, odometry_m));
+                rec.progress = None;
                 tree.current_step = Some(i);
             }
             Status::Success => {
@@ -543,10 +546,9 @@ impl Context for ExecContext<'_> {
         self.record
             .run
             .trace(&serde_json::json!({ "t": t, "event": "halted", "node": node.0, "name": name }));
-        if let Some(&i) = self.tree.step_of_node.get(name)
-            && self.record.steps[i].status == StepStatus::Running
-        {
-            self.record.steps[i].status = StepStatus::NotStarted;
+        if let Some(&i) = self.tree.step_of_node.get(name) {
+            let odometry_m = self.nav.odometry.distance_m();
+            self.record.steps[i].interrupt(t, odometry_m);
         }
     }
 }

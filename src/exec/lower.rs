@@ -71,6 +71,8 @@ impl Lowerer {
             status,
             reason: None,
             runs: 0,
+            progress: None,
+            started_at: None,
         });
         name
     }

@@ -18,6 +18,9 @@ pub enum StepStatus {
     Done,
     Skipped,
     Failed,
+    /// It was running when the run stopped (Ctrl-C, an abort, a fault) or
+    /// when a decorator halted it; a resume runs it again.
+    Interrupted,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -31,6 +34,35 @@ pub struct StepRecord {
     pub reason: Option<String>,
     /// How often the step ran (loops, retries).
     pub runs: u32,
+    /// What an interrupted step had done in its last run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub progress: Option<StepProgress>,
+    /// When its last run started (robot time) and the odometry distance
+    /// then: what `progress` is measured from. Not saved.
+    #[serde(skip)]
+    pub started_at: Option<(f64, f64)>,
+}
+
+/// How far an interrupted step got.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepProgress {
+    pub distance_m: f64,
+    pub time_s: f64,
+}
+
+impl StepRecord {
+    /// A running step stops here: `now_s` robot time, `odometry_m` the
+    /// odometry's distance. Other statuses are left as they are.
+    pub fn interrupt(&mut self, now_s: f64, odometry_m: f64) {
+        if self.status != StepStatus::Running {
+            return;
+        }
+        self.status = StepStatus::Interrupted;
+        self.progress = self.started_at.map(|(t, d)| StepProgress {
+            distance_m: (odometry_m - d).max(0.0),
+            time_s: (now_s - t).max(0.0),
+        });
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

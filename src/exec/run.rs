@@ -5,7 +5,7 @@
 use super::context::{ExecContext, Link, Modules, Navigation, RunRecord, Settings, TreeBook};
 use super::looking::SensorBook;
 use super::lower::{Lowered, lower};
-use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
+use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
 use crate::bundle::Bundle;
 use crate::localize::WheelOdometry;
@@ -400,10 +400,9 @@ pub fn run(
     if !store_failed {
         save_checkpoint(&mut ctx)?;
     }
+    let (now_s, odometry_m) = (ctx.link.robot.now_s(), ctx.nav.odometry.distance_m());
     for s in &mut ctx.record.steps {
-        if s.status == StepStatus::Running {
-            s.status = StepStatus::NotStarted;
-        }
+        s.interrupt(now_s, odometry_m);
     }
     let report = Report {
         mission: checked.plan.name.clone(),

@@ -30,6 +30,10 @@ pub struct Summary {
     pub camera_obstacle_rate_hz: f64,
     /// How often the detector takes a frame in a step that looks.
     pub camera_detect_rate_hz: f64,
+    /// The planned legs (goto paths and sweep paths) in metres, in order:
+    /// what `rover check --png` and `rover render` draw.
+    #[serde(skip)]
+    pub route_m: Vec<Vec<(f64, f64)>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -59,6 +63,7 @@ struct Estimator<'c> {
     y: f64,
     sensor: Option<(String, f64, f64)>,
     rows: Vec<Row>,
+    route_m: Vec<Vec<(f64, f64)>>,
 }
 
 #[derive(Clone, Copy, Default)]
@@ -82,6 +87,7 @@ pub fn summarize(checked: &Checked) -> Summary {
         y,
         sensor: None,
         rows: Vec::new(),
+        route_m: Vec::new(),
     };
     let total = e.steps(&plan.steps, 0);
     Summary {
@@ -99,6 +105,7 @@ pub fn summarize(checked: &Checked) -> Summary {
             .map_or(0, |b| b.places.sensors.len()),
         camera_obstacle_rate_hz: checked.robot.camera.obstacle_rate_hz,
         camera_detect_rate_hz: checked.robot.camera.detect_rate_hz,
+        route_m: e.route_m,
         modules: {
             let set = checked.robot.module_set();
             plan.slots_used()
@@ -209,9 +216,10 @@ impl Estimator<'_> {
             }
             Action::Try { body, otherwise } => {
                 let c = self.steps(body, depth + 1);
-                let (x, y, rows) = (self.x, self.y, self.rows.len());
+                let (x, y, rows, legs) = (self.x, self.y, self.rows.len(), self.route_m.len());
                 self.steps(otherwise, depth + 1);
                 self.rows.truncate(rows);
+                self.route_m.truncate(legs);
                 (self.x, self.y) = (x, y);
                 (c, Some("if the try block succeeds".into()))
             }
@@ -325,8 +333,10 @@ impl Estimator<'_> {
         }
     }
 
-    fn path_length(&self, tx: f64, ty: f64) -> Option<f64> {
-        let Some(b) = &self.checked.bundle else {
+    fn path_length(&mut self, tx: f64, ty: f64) -> Option<f64> {
+        let checked = self.checked;
+        let Some(b) = &checked.bundle else {
+            self.route_m.push(vec![(self.x, self.y), (tx, ty)]);
             return Some(((tx - self.x).powi(2) + (ty - self.y).powi(2)).sqrt());
         };
         let g = &b.map.grid;
@@ -334,10 +344,19 @@ impl Estimator<'_> {
         let to = g.world_to_cell(tx, ty)?;
         // The route planner where there is room for its margin, else the
         // grid search on the bare footprint (a tight dock, a door).
-        match b.planner().plan(from, to) {
-            Ok(p) => Some(p.length_cells * g.resolution_m),
-            Err(_) => grid_astar(&b.traversable, from, to).map(|p| p.length_cells * g.resolution_m),
-        }
+        let (cells, length_cells) = match b.planner().plan(from, to) {
+            Ok(p) => (p.turns, p.length_cells),
+            Err(_) => grid_astar(&b.traversable, from, to).map(|p| (p.cells, p.length_cells))?,
+        };
+        let mut leg: Vec<(f64, f64)> = cells
+            .iter()
+            .map(|&(cx, cy)| g.cell_to_world(cx, cy))
+            .collect();
+        // The ends are the points themselves, not their cells' centres.
+        leg.insert(0, (self.x, self.y));
+        leg.push((tx, ty));
+        self.route_m.push(leg);
+        Some(length_cells * g.resolution_m)
     }
 
     /// The coverage path `sweep` drives (the same planner and margin as the
@@ -371,6 +390,7 @@ impl Estimator<'_> {
         if let Some(&(x, y)) = p.last() {
             (self.x, self.y) = (x, y);
         }
+        self.route_m.push(p.clone());
         let d = coverage.length_m;
         (
             Cost {

@@ -236,6 +236,8 @@ fn filters_and_run_end() {
         status: StepStatus::Done,
         reason: None,
         runs: 1,
+        progress: None,
+        started_at: None,
     }];
     s.finish_run("r1", "succeeded", None, &steps).unwrap();
     s.finish_run("r1", "succeeded", None, &steps).unwrap();
