@@ -193,6 +193,14 @@ fn bad_inputs_name_the_file_and_leave_nothing_behind() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("not-a-run/report.json"), "{}", r.stderr);
     assert!(files_in(&empty).is_empty(), "{:?}", files_in(&empty));
+    // A report that is not one: invalid input.
+    let torn = tmp.join("torn-run");
+    std::fs::create_dir(&torn).unwrap();
+    std::fs::write(torn.join("report.json"), "{\"mission\": \"x\", ").unwrap();
+    let r = rover(&["report", torn.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("torn-run/report.json"), "{}", r.stderr);
+    assert_eq!(files_in(&torn), ["report.json"]);
 
     // A mission for another map.
     let png = tmp.join("other.png");
@@ -230,7 +238,7 @@ fn bad_inputs_name_the_file_and_leave_nothing_behind() {
         below.to_str().unwrap(),
     ]);
     assert_eq!(r.code, 2, "{}", r.stderr);
-    assert_eq!(files_in(&tmp), ["a-file", "not-a-run"]);
+    assert_eq!(files_in(&tmp), ["a-file", "not-a-run", "torn-run"]);
 
     // And the good case writes the picture.
     let good = tmp.join("plant.png");

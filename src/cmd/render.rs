@@ -58,9 +58,9 @@ pub fn run(map_path: &Path, mission: Option<&Path>, run: Option<&Path>, png: &Pa
     };
     let run = match run.map(RunFolder::load).transpose() {
         Ok(r) => r,
-        Err(e) => {
+        Err((outcome, e)) => {
             eprintln!("error: {e}");
-            return Outcome::IoError;
+            return outcome;
         }
     };
     let mut overlay = Overlay {

@@ -14,9 +14,9 @@ use std::path::Path;
 pub fn run(dir: &Path, out: Option<&Path>, store: Option<&Path>) -> Outcome {
     let run = match RunFolder::load(dir) {
         Ok(r) => r,
-        Err(e) => {
+        Err((outcome, e)) => {
             eprintln!("error: {e}");
-            return Outcome::IoError;
+            return outcome;
         }
     };
     let (map, map_missing) = match map_figure(&run) {

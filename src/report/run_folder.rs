@@ -4,6 +4,7 @@
 //! leaves a torn last line, and the rest is still worth showing.
 
 use crate::exec::record::Report;
+use crate::exit::Outcome;
 use std::collections::BTreeMap;
 use std::io::BufRead as _;
 use std::path::{Path, PathBuf};
@@ -52,25 +53,28 @@ pub struct RunFolder {
 }
 
 impl RunFolder {
-    /// Read `dir`; the error names the file and says what is wrong.
-    pub fn load(dir: &Path) -> Result<RunFolder, String> {
+    /// Read `dir`; the error names the file and says what is wrong, with
+    /// the exit code: 2 for a missing or unreadable file, 1 for a report
+    /// that is not one.
+    pub fn load(dir: &Path) -> Result<RunFolder, (Outcome, String)> {
         let report_path = dir.join("report.json");
         if !dir.is_dir() {
-            return Err(format!(
-                "{}: not a run folder (no such folder)",
-                dir.display()
-            ));
+            let msg = format!("{}: not a run folder (no such folder)", dir.display());
+            return Err((Outcome::IoError, msg));
         }
         let text = std::fs::read_to_string(&report_path).map_err(|e| {
-            format!(
+            let msg = format!(
                 "{}: {}; is {} a run folder (`rover exec` leaves runs/<timestamp>-<mission>/)?",
                 report_path.display(),
                 crate::yaml::io_reason(&e),
                 dir.display()
-            )
+            );
+            (Outcome::IoError, msg)
         })?;
-        let report: Report = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: not a run report: {e}", report_path.display()))?;
+        let report: Report = serde_json::from_str(&text).map_err(|e| {
+            let msg = format!("{}: not a run report: {e}", report_path.display());
+            (Outcome::Invalid, msg)
+        })?;
         let store_run_id = std::fs::read_to_string(dir.join("checkpoint.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
