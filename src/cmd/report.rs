@@ -66,7 +66,19 @@ pub fn run(dir: &Path, out: Option<&Path>, store: Option<&Path>) -> Outcome {
 
 /// The map with the mission's route and the run on it; `Err` says why not.
 fn map_figure(run: &RunFolder) -> Result<Figure, String> {
-    let mission = Path::new(&run.report.mission_file);
+    // The mission file as `rover exec` was given it: from the folder it ran
+    // in, which is here or, for the default `runs/<run>`, two levels up.
+    let given = Path::new(&run.report.mission_file);
+    let beside = run
+        .path
+        .parent()
+        .and_then(Path::parent)
+        .map(|p| p.join(given));
+    let mission = match beside {
+        Some(b) if !given.is_file() && b.is_file() => b,
+        _ => given.to_path_buf(),
+    };
+    let mission = mission.as_path();
     // The checker prints its own errors; the page says it in a line.
     let checked = check_mission(mission)
         .map_err(|_| format!("the mission {} does not check here", mission.display()))?;

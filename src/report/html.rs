@@ -80,7 +80,10 @@ pub fn page(run: &RunFolder, x: &Extras) -> String {
         ("robot time", human_duration(r.sim_time_s)),
         (
             "wall time",
-            format!("{:.1} s ({speedup:.0}× robot time)", r.wall_time_s),
+            format!(
+                "{:.1} s (robot time ran {speedup:.1}× as fast)",
+                r.wall_time_s
+            ),
         ),
         ("distance", format!("{:.1} m", r.distance_m)),
         (
@@ -105,9 +108,14 @@ pub fn page(run: &RunFolder, x: &Extras) -> String {
          <th>status</th><th>runs</th><th>started</th><th>ended</th><th>done in the step</th><th>reason</th></tr>\n",
     );
     for s in &r.steps {
-        let depth = s.id.matches('.').count();
+        // `3.else.1` is one level in, as `3.1`.
+        let depth = s.id.matches('.').count() - s.id.matches(".else").count();
         let status = status_class(&serde_json::to_value(s.status).unwrap_or_default());
-        let times = run.step_times.get(&s.id).copied().unwrap_or_default();
+        let mut times = run.step_times.get(&s.id).copied().unwrap_or_default();
+        // A halted step has no status event for its end; its progress says when.
+        if let (None, Some(start), Some(p)) = (times.ended_s, times.started_s, s.progress) {
+            times.ended_s = Some(start + p.time_s);
+        }
         let at = |t: Option<f64>| t.map(|t| format!("{t:.1} s")).unwrap_or_default();
         let progress = match (s.status, s.progress) {
             (StepStatus::Interrupted, Some(p)) => {
