@@ -25,6 +25,7 @@ pub mod places;
 pub mod plan;
 pub mod profile;
 pub mod recording;
+pub mod report;
 pub mod robot;
 pub mod sim;
 pub mod slam;

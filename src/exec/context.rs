@@ -267,7 +267,7 @@ pub trait ReadingSink {
     fn run_id(&self) -> &str;
     /// Keep the reading durably; `Err` (why, naming the file) fails the run.
     fn keep(&mut self, reading: &SinkReading) -> Result<(), String>;
-    /// A step ended (done, skipped or failed), once per run of it: its
+    /// A step ended (done, skipped, failed or interrupted), once per run of it: its
     /// outcome goes out as it happens, not only at the run's end. Not a
     /// reason to stop the robot when it cannot be kept: the report and the
     /// store's step rows at the run's end hold it too.
@@ -310,6 +310,18 @@ pub struct RunRecord<'a> {
 }
 
 impl RunRecord<'_> {
+    /// Step `i`, if running, stops here (`interrupted`): its outcome goes
+    /// to the recording and the store like any step's end.
+    pub fn step_interrupted(&mut self, i: usize, now_s: f64, odometry_m: f64) {
+        if self.steps[i].interrupt(now_s, odometry_m) {
+            let rec = &self.steps[i];
+            self.mcap.step_ended(now_s, rec);
+            if let Some(sink) = self.sink.as_mut() {
+                sink.step_ended(rec);
+            }
+        }
+    }
+
     /// A line in the run's log, stamped with the robot time.
     pub fn log(&mut self, t_s: f64, message: impl std::fmt::Display) {
         self.logs.push(format!("[{t_s:.1} s] {message}"));
@@ -482,6 +494,7 @@ impl Context for ExecContext<'_> {
 
     fn on_status_change(&mut self, change: &StatusChange<'_>) {
         let t = self.link.robot.now_s();
+        let odometry_m = self.nav.odometry.distance_m();
         let (tree, record) = (&mut self.tree, &mut self.record);
         record.run.trace(&serde_json::json!({
             "t": t, "event": "status", "node": change.node.0, "name": change.name,
@@ -514,6 +527,8 @@ impl Context for ExecContext<'_> {
             Status::Running => {
                 rec.status = StepStatus::Running;
                 rec.runs += 1;
+                rec.started_at = Some((t, odometry_m));
+                rec.progress = None;
                 tree.current_step = Some(i);
             }
             Status::Success => {
@@ -556,10 +571,9 @@ impl Context for ExecContext<'_> {
         self.record
             .run
             .trace(&serde_json::json!({ "t": t, "event": "halted", "node": node.0, "name": name }));
-        if let Some(&i) = self.tree.step_of_node.get(name)
-            && self.record.steps[i].status == StepStatus::Running
-        {
-            self.record.steps[i].status = StepStatus::NotStarted;
+        if let Some(&i) = self.tree.step_of_node.get(name) {
+            let odometry_m = self.nav.odometry.distance_m();
+            self.record.step_interrupted(i, t, odometry_m);
         }
     }
 }

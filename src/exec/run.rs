@@ -5,7 +5,7 @@
 use super::context::{ExecContext, Link, Modules, Navigation, RunRecord, Settings, TreeBook};
 use super::looking::SensorBook;
 use super::lower::{Lowered, lower};
-use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, StepStatus, text_hash};
+use super::record::{Checkpoint, Outcome, Reading, Report, RunDir, text_hash};
 use crate::bt::{Blackboard, Status, Tree};
 use crate::bundle::Bundle;
 use crate::localize::WheelOdometry;
@@ -425,17 +425,17 @@ pub fn run(
         bar.finish_and_clear();
     }
     let sim_time_s = sim_before + ctx.link.robot.now_s() - t0;
+    // Steps still running stop here, before the recording is finished.
+    let (now_s, odometry_m) = (ctx.link.robot.now_s(), ctx.nav.odometry.distance_m());
+    for i in 0..ctx.record.steps.len() {
+        ctx.record.step_interrupted(i, now_s, odometry_m);
+    }
     record_end(&mut ctx);
     // After a store failure the last checkpoint stands: this tick's policy
     // may have skipped the sensor whose reading was lost, and a resume must
     // read it again.
     if !store_failed {
         save_checkpoint(&mut ctx)?;
-    }
-    for s in &mut ctx.record.steps {
-        if s.status == StepStatus::Running {
-            s.status = StepStatus::NotStarted;
-        }
     }
     let report = Report {
         mission: checked.plan.name.clone(),

@@ -269,12 +269,13 @@ impl RunRecorder {
         });
     }
 
-    /// A step ended (done, skipped or failed).
+    /// A step ended (done, skipped, failed, or interrupted by the run's stop).
     pub fn step_ended(&mut self, t_s: f64, step: &StepRecord) {
         let status = match step.status {
             StepStatus::Done => "done",
             StepStatus::Skipped => "skipped",
             StepStatus::Failed => "failed",
+            StepStatus::Interrupted => "interrupted",
             StepStatus::NotStarted | StepStatus::Running => return,
         };
         let robot_time_s = t_s - self.clock.t0_s;
