@@ -80,14 +80,21 @@ impl Picture {
                 bytes.extend_from_slice(&self.rgb[y * self.width + x]);
             }
         }
-        let mut out = Vec::new();
-        {
-            let mut enc = png::Encoder::new(&mut out, self.width as u32, self.height as u32);
-            enc.set_color(png::ColorType::Rgb);
-            enc.set_depth(png::BitDepth::Eight);
-            let mut w = enc.write_header().map_err(std::io::Error::other)?;
-            w.write_image_data(&bytes).map_err(std::io::Error::other)?;
-        }
+        let out = rgb_png(&bytes, self.width as u32, self.height as u32)
+            .map_err(std::io::Error::other)?;
         crate::files::write_atomically(path, &out)
     }
+}
+
+/// An 8-bit RGB buffer, rows top first, as PNG bytes.
+pub fn rgb_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(rgb).map_err(|e| e.to_string())?;
+    }
+    Ok(out)
 }

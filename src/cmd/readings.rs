@@ -274,13 +274,6 @@ pub(crate) fn draw(points: &[(i64, f64)], title: &str, y_desc: &str) -> Result<V
             .map_err(|x| e(&x))?;
         root.present().map_err(|x| e(&x))?;
     }
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-        wr.write_image_data(&rgb).map_err(|e| e.to_string())?;
-    }
+    let out = crate::cmd::picture::rgb_png(&rgb, w, h)?;
     Ok(out)
 }

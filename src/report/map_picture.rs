@@ -105,14 +105,7 @@ pub fn draw(grid: &OccupancyGrid, overlay: &Overlay) -> Result<Vec<u8>, String> 
         overlays(&root, &frame, overlay, map_w as i32).map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-        wr.write_image_data(&rgb).map_err(|e| e.to_string())?;
-    }
+    let out = crate::cmd::picture::rgb_png(&rgb, w, h)?;
     Ok(out)
 }
 

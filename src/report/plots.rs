@@ -70,13 +70,6 @@ pub fn over_time(title: &str, y_desc: &str, series: &[Series]) -> Result<Option<
             .map_err(|x| e(&x))?;
         root.present().map_err(|x| e(&x))?;
     }
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-        wr.write_image_data(&rgb).map_err(|e| e.to_string())?;
-    }
+    let out = crate::cmd::picture::rgb_png(&rgb, w, h)?;
     Ok(Some(out))
 }
