@@ -10,17 +10,25 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+/// What `rover bench` runs when given no missions.
+fn default_missions() -> Vec<PathBuf> {
+    [
+        "missions/known-sensors.mis",
+        "missions/route.mis",
+        "missions/test-course.mis",
+        "missions/plant.mis",
+    ]
+    .into_iter()
+    .map(PathBuf::from)
+    .collect()
+}
+
 /// `rover bench`: each mission twice, into a temporary run folder: with no
 /// camera at all, and as `exec` runs it (frames rendered for the obstacle
 /// layer while the robot drives, and run through the detector while a
 /// step looks, each at its rate).
 pub fn run(missions: &[PathBuf]) -> Outcome {
-    let defaults = [
-        PathBuf::from("missions/known-sensors.mis"),
-        PathBuf::from("missions/route.mis"),
-        PathBuf::from("missions/test-course.mis"),
-        PathBuf::from("missions/plant.mis"),
-    ];
+    let defaults = default_missions();
     let missions = if missions.is_empty() {
         &defaults[..]
     } else {
@@ -109,12 +117,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
 /// with `run.mcap` recorded and without, one after the other on the same
 /// seed: the wall time of each run and the recording's size.
 pub fn run_record(missions: &[PathBuf]) -> Outcome {
-    let defaults = [
-        PathBuf::from("missions/known-sensors.mis"),
-        PathBuf::from("missions/route.mis"),
-        PathBuf::from("missions/test-course.mis"),
-        PathBuf::from("missions/plant.mis"),
-    ];
+    let defaults = default_missions();
     let missions = if missions.is_empty() {
         &defaults[..]
     } else {
