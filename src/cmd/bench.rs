@@ -2,11 +2,12 @@
 //! seconds per wall second.
 
 use super::exec::{simulator, usage};
-use crate::exec::record::{Outcome as RunOutcome, RunDir};
+use crate::exec::record::{Outcome as RunOutcome, Report, RunDir};
 use crate::exec::run::{self as run_loop, RunOptions};
 use crate::exit::{Outcome, eprint_diags, read_mission};
-use crate::mission::check;
-use std::path::PathBuf;
+use crate::mission::check::{self, Checked};
+use crate::source::Source;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -45,51 +46,17 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
     );
     let mut worst = Outcome::Ok;
     for mission in missions {
-        let source = match read_mission(mission) {
-            Ok(s) => s,
-            Err(o) => return o,
-        };
-        let checked = match check::check_source(&source) {
+        let (source, checked) = match checked_mission(mission) {
             Ok(c) => c,
-            Err(diags) => {
-                eprint_diags(&diags, Some(&source));
-                return Outcome::Invalid;
-            }
+            Err(o) => return o,
         };
         let mut cells = Vec::new();
         let mut sim_s = 0.0;
         for camera in [false, true] {
-            let (mut sim, truth_layout) =
-                match simulator(&checked, mission, None, None, None, camera) {
-                    Ok(s) => s,
-                    Err(o) => return o,
-                };
-            let stem = mission
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let mut dir = match RunDir::create(&scratch, &stem) {
-                Ok(d) => d,
-                Err(e) => return usage(format!("cannot create {}: {e}", scratch.display())),
-            };
-            let options = RunOptions {
-                realtime: false,
-                interrupt: Arc::new(AtomicBool::new(false)),
-                progress: None,
-                truth_layout: Some(truth_layout),
-                record: false,
-            };
-            let report = match run_loop::run(
-                &checked,
-                &source.text,
-                &mut sim,
-                &mut dir,
-                None,
-                &options,
-                None,
-            ) {
+            let (report, _) = match bench_once(&checked, &source, mission, &scratch, camera, false)
+            {
                 Ok(r) => r,
-                Err(e) => return usage(e),
+                Err(o) => return o,
             };
             if report.outcome != RunOutcome::Succeeded {
                 worst = Outcome::Invalid;
@@ -130,52 +97,18 @@ pub fn run_record(missions: &[PathBuf]) -> Outcome {
     );
     let mut worst = Outcome::Ok;
     for mission in missions {
-        let source = match read_mission(mission) {
-            Ok(s) => s,
-            Err(o) => return o,
-        };
-        let checked = match check::check_source(&source) {
+        let (source, checked) = match checked_mission(mission) {
             Ok(c) => c,
-            Err(diags) => {
-                eprint_diags(&diags, Some(&source));
-                return Outcome::Invalid;
-            }
+            Err(o) => return o,
         };
         let mut wall_s = [0.0; 2];
         let mut sim_s = 0.0;
         let mut size_bytes = 0;
         for (i, record) in [false, true].into_iter().enumerate() {
-            let (mut sim, truth_layout) = match simulator(&checked, mission, None, None, None, true)
+            let (report, dir) = match bench_once(&checked, &source, mission, &scratch, true, record)
             {
-                Ok(s) => s,
-                Err(o) => return o,
-            };
-            let stem = mission
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let mut dir = match RunDir::create(&scratch, &stem) {
-                Ok(d) => d,
-                Err(e) => return usage(format!("cannot create {}: {e}", scratch.display())),
-            };
-            let options = RunOptions {
-                realtime: false,
-                interrupt: Arc::new(AtomicBool::new(false)),
-                progress: None,
-                truth_layout: Some(truth_layout),
-                record,
-            };
-            let report = match run_loop::run(
-                &checked,
-                &source.text,
-                &mut sim,
-                &mut dir,
-                None,
-                &options,
-                None,
-            ) {
                 Ok(r) => r,
-                Err(e) => return usage(e),
+                Err(o) => return o,
             };
             if report.outcome != RunOutcome::Succeeded {
                 worst = Outcome::Invalid;
@@ -183,7 +116,7 @@ pub fn run_record(missions: &[PathBuf]) -> Outcome {
             sim_s = report.sim_time_s;
             wall_s[i] = report.wall_time_s;
             if record {
-                size_bytes = std::fs::metadata(dir.path.join("run.mcap")).map_or(0, |m| m.len());
+                size_bytes = std::fs::metadata(dir.join("run.mcap")).map_or(0, |m| m.len());
             }
         }
         println!(
@@ -198,4 +131,53 @@ pub fn run_record(missions: &[PathBuf]) -> Outcome {
     }
     let _ = std::fs::remove_dir_all(&scratch);
     worst
+}
+
+/// A mission read and checked, its diagnostics printed when it is not valid.
+fn checked_mission(mission: &Path) -> Result<(Source, Checked), Outcome> {
+    let source = read_mission(mission)?;
+    match check::check_source(&source) {
+        Ok(c) => Ok((source, c)),
+        Err(diags) => {
+            eprint_diags(&diags, Some(&source));
+            Err(Outcome::Invalid)
+        }
+    }
+}
+
+/// One run of `mission` as `exec` makes it, into a fresh run folder under
+/// `scratch`: its report and the folder.
+fn bench_once(
+    checked: &Checked,
+    source: &Source,
+    mission: &Path,
+    scratch: &Path,
+    camera: bool,
+    record: bool,
+) -> Result<(Report, PathBuf), Outcome> {
+    let (mut sim, truth_layout) = simulator(checked, mission, None, None, None, camera)?;
+    let stem = mission
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut dir = RunDir::create(scratch, &stem)
+        .map_err(|e| usage(format!("cannot create {}: {e}", scratch.display())))?;
+    let options = RunOptions {
+        realtime: false,
+        interrupt: Arc::new(AtomicBool::new(false)),
+        progress: None,
+        truth_layout: Some(truth_layout),
+        record,
+    };
+    let report = run_loop::run(
+        checked,
+        &source.text,
+        &mut sim,
+        &mut dir,
+        None,
+        &options,
+        None,
+    )
+    .map_err(usage)?;
+    Ok((report, dir.path))
 }

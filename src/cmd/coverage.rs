@@ -11,8 +11,7 @@
 use super::picture::Picture;
 use crate::diagnostic::{Diagnostic, did_you_mean};
 use crate::exit::{Outcome, eprint_diags};
-use crate::map::{Map, MapError};
-use crate::mission::check::map_diagnostic;
+use crate::map::Map;
 use crate::places::{Places, places_path};
 use crate::plan::coverage::{
     Coverage, CoverageError, CoverageParams, LegKind, WallViewParams, plan_coverage,
@@ -39,29 +38,11 @@ pub fn run(
     json: bool,
 ) -> Outcome {
     let t0 = Instant::now();
-    let map = match Map::load(map_path) {
+    let (map, places) = match super::load_map_and_places(map_path) {
         Ok(m) => m,
-        Err(e) => {
-            eprint_diags(&[map_diagnostic(&e)], None);
-            return if matches!(e, MapError::Io { .. }) {
-                Outcome::IoError
-            } else {
-                Outcome::Invalid
-            };
-        }
+        Err(o) => return o,
     };
     let ppath = places_path(map_path);
-    let places = if ppath.is_file() {
-        match Places::load(&ppath) {
-            Ok(p) => p,
-            Err(d) => {
-                eprint_diags(&[d], None);
-                return Outcome::Invalid;
-            }
-        }
-    } else {
-        Places::default()
-    };
     let zone_polygon = match zone {
         None => None,
         Some(name) => match places.zones.get(name) {

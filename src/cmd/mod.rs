@@ -25,3 +25,30 @@ pub mod sim_device;
 pub mod skeleton;
 pub mod slam;
 pub mod vision;
+
+/// A map bundle's map and its places file (none: no places), each error
+/// printed: a map that cannot be read is an I/O error, one that is not a
+/// map or bad places are invalid input.
+pub(crate) fn load_map_and_places(
+    map_path: &std::path::Path,
+) -> Result<(crate::map::Map, crate::places::Places), crate::exit::Outcome> {
+    use crate::exit::{Outcome, eprint_diags};
+    let map = crate::map::Map::load(map_path).map_err(|e| {
+        eprint_diags(&[crate::mission::check::map_diagnostic(&e)], None);
+        if matches!(e, crate::map::MapError::Io { .. }) {
+            Outcome::IoError
+        } else {
+            Outcome::Invalid
+        }
+    })?;
+    let ppath = crate::places::places_path(map_path);
+    let places = if ppath.is_file() {
+        crate::places::Places::load(&ppath).map_err(|d| {
+            eprint_diags(&[d], None);
+            Outcome::Invalid
+        })?
+    } else {
+        crate::places::Places::default()
+    };
+    Ok((map, places))
+}

@@ -2,10 +2,8 @@
 //! the route planner on a map bundle, with its figures and a picture.
 
 use super::picture::Picture;
-use crate::exit::{Outcome, eprint_diags};
+use crate::exit::Outcome;
 use crate::map::Map;
-use crate::mission::check::map_diagnostic;
-use crate::places::{Places, places_path};
 use crate::plan::{RoadmapPlanner, Skeletonize, smooth};
 use crate::profile::RobotProfile;
 use std::path::Path;
@@ -40,24 +38,7 @@ struct Loaded {
 
 fn load(map_path: &Path, skeletonize: Skeletonize) -> Result<Loaded, Outcome> {
     let t0 = Instant::now();
-    let map = Map::load(map_path).map_err(|e| {
-        let io = matches!(e, crate::map::MapError::Io { .. });
-        eprint_diags(&[map_diagnostic(&e)], None);
-        if io {
-            Outcome::IoError
-        } else {
-            Outcome::Invalid
-        }
-    })?;
-    let ppath = places_path(map_path);
-    let places = if ppath.is_file() {
-        Places::load(&ppath).map_err(|d| {
-            eprint_diags(&[d], None);
-            Outcome::Invalid
-        })?
-    } else {
-        Places::default()
-    };
+    let (map, places) = super::load_map_and_places(map_path)?;
     let t1 = Instant::now();
     let profile = RobotProfile::default();
     let traversable = crate::bundle::traversability(&map, &places, profile.footprint_radius_m);

@@ -5,9 +5,8 @@
 
 use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::map::Map;
-use crate::mission::check::{Checked, check_source, map_diagnostic};
+use crate::mission::check::{Checked, check_source};
 use crate::mission::summary::summarize;
-use crate::places::{Places, places_path};
 use crate::report::map_picture::{self, Overlay};
 use crate::report::run_folder::RunFolder;
 use std::path::Path;
@@ -32,29 +31,9 @@ pub fn run(map_path: &Path, mission: Option<&Path>, run: Option<&Path>, png: &Pa
         );
         return Outcome::Invalid;
     }
-    let map = match Map::load(map_path) {
+    let (map, places) = match super::load_map_and_places(map_path) {
         Ok(m) => m,
-        Err(e) => {
-            let io = matches!(e, crate::map::MapError::Io { .. });
-            eprint_diags(&[map_diagnostic(&e)], None);
-            return if io {
-                Outcome::IoError
-            } else {
-                Outcome::Invalid
-            };
-        }
-    };
-    let ppath = places_path(map_path);
-    let places = if ppath.is_file() {
-        match Places::load(&ppath) {
-            Ok(p) => p,
-            Err(d) => {
-                eprint_diags(&[d], None);
-                return Outcome::Invalid;
-            }
-        }
-    } else {
-        Places::default()
+        Err(o) => return o,
     };
     let run = match run.map(RunFolder::load).transpose() {
         Ok(r) => r,
