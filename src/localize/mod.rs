@@ -29,5 +29,5 @@ pub mod template_match;
 pub use global_localization::{GlobalLocalization, LocalizeFailure, LocalizeParams, LocalizeStep};
 pub use odometry::{ReversalInterlock, WheelOdometry};
 pub use particle_filter::{Estimate, Particle, ParticleFilter, ParticleFilterParams};
-pub use scan_match::{LikelihoodField, ScanMatch, ScanMatcher};
+pub use scan_match::{LikelihoodField, PriorFit, ScanMatch, ScanMatcher, WeightedPoint};
 pub use template_locator::{Candidate, TemplateLocator, TemplateLocatorParams};

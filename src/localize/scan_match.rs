@@ -204,6 +204,98 @@ impl ScanMatcher {
     }
 }
 
+/// A scan point in the robot frame with the weight of its residual,
+/// 1/σ² in 1/m²: far and unreliable returns count for less.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeightedPoint {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub weight_per_m2: f64,
+}
+
+/// A fit that weighs the scan against a prior pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorFit {
+    pub pose: Pose2,
+    /// Information (inverse covariance) of `pose`: the prior's plus the
+    /// scan's, so a direction the scan does not pin keeps the prior's.
+    pub information: Matrix3<f64>,
+    pub inliers: usize,
+}
+
+impl ScanMatcher {
+    /// The maximum a-posteriori pose: weighted point residuals on the field
+    /// plus the prior `(guess, prior_information)`, by Gauss-Newton (the
+    /// measurement update of an iterated EKF; Bell & Cathey 1993). Unlike
+    /// [`ScanMatcher::fit`], a scan that sees one wall corrects only across
+    /// it, and a scan of far, noisy points moves the pose only as much as
+    /// it is worth. Points farther than `gate_m` from the map are outliers
+    /// (the caller widens it with the prior's uncertainty). `None` when too
+    /// few points land near the map.
+    pub fn fit_with_prior(
+        &self,
+        field: &LikelihoodField,
+        guess: Pose2,
+        prior_information: &Matrix3<f64>,
+        points: &[WeightedPoint],
+        gate_m: f64,
+    ) -> Option<PriorFit> {
+        let prior = Vector3::new(guess.x_m, guess.y_m, guess.theta_rad);
+        let mut p = prior;
+        let mut last = (0usize, *prior_information);
+        for _ in 0..self.max_iterations {
+            let (c, s) = (p.z.cos(), p.z.sin());
+            let mut h = Matrix3::zeros();
+            let mut g = Vector3::zeros();
+            let mut n = 0usize;
+            for q in points {
+                let (qx, qy) = (q.x_m, q.y_m);
+                let (wx, wy) = (p.x + c * qx - s * qy, p.y + s * qx + c * qy);
+                let Some((d, gx, gy)) = field.sample(wx, wy) else {
+                    continue;
+                };
+                if d.abs() > gate_m {
+                    continue;
+                }
+                let j = Vector3::new(gx, gy, gx * (-s * qx - c * qy) + gy * (c * qx - s * qy));
+                h += q.weight_per_m2 * j * j.transpose();
+                g += q.weight_per_m2 * d * j;
+                n += 1;
+            }
+            if n < self.min_inliers {
+                return None;
+            }
+            let mut off = p - prior;
+            off.z = super::odometry::wrap_angle(off.z);
+            let h = h + prior_information;
+            let g = g + prior_information * off;
+            last = (n, h);
+            let step = h.lu().solve(&(-g))?;
+            p += step;
+            if step.xy().norm() < 1e-5 && step.z.abs() < 1e-5 {
+                break;
+            }
+        }
+        let moved = ((p.x - guess.x_m).powi(2) + (p.y - guess.y_m).powi(2)).sqrt();
+        let turned = super::odometry::wrap_angle(p.z - guess.theta_rad).abs();
+        if !(p.iter().all(|v| v.is_finite())
+            && moved <= self.max_correction_m
+            && turned <= self.max_correction_rad)
+        {
+            return None;
+        }
+        Some(PriorFit {
+            pose: Pose2 {
+                x_m: p.x,
+                y_m: p.y,
+                theta_rad: super::odometry::wrap_angle(p.z),
+            },
+            information: last.1,
+            inliers: last.0,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,11 +15,12 @@
 
 use super::LocalizerKind;
 use crate::localize::{
-    GlobalLocalization, LikelihoodField, LocalizeParams, LocalizeStep, ScanMatcher,
+    GlobalLocalization, LikelihoodField, LocalizeParams, LocalizeStep, ScanMatcher, WeightedPoint,
 };
 use crate::map::OccupancyGrid;
 use crate::profile::{LidarProfile, RobotProfile};
 use crate::robot::{LaserScan, Pose2};
+use nalgebra::{Matrix3, Vector3};
 
 /// The particle filter's seed: fixed, so a run repeats exactly. Not in the seed robot.
 const FILTER_SEED: u64 = 0x5EED_10CA;
@@ -94,12 +95,41 @@ pub fn new_localizer(
     }
 }
 
-/// Scan-to-map fits: what keeps the pose between `localize`s.
+/// Scan-to-map fits fused with odometry: what keeps the pose between
+/// `localize`s. The estimate carries a covariance that grows with the
+/// wheels' travel and shrinks with each scan's fit, and each fit is a
+/// maximum a-posteriori one against it ([`ScanMatcher::fit_with_prior`]):
+/// a scan of one far wall corrects only across that wall, and returns
+/// beyond the reliable range count, at a quarter of the weight, instead of
+/// being dropped, so the pose holds in open floor where the walls lie
+/// between 3.5 m and 4.095 m.
 struct Tracker {
     field: LikelihoodField,
     matcher: ScanMatcher,
     lidar: LidarProfile,
+    resolution_m: f64,
+    /// The last tracked pose and its covariance; `None` before the first scan.
+    state: Option<(Pose2, Matrix3<f64>)>,
 }
+
+/// The covariance a first tracked scan starts from: the mission's start
+/// pose, as known as a placed robot is (rover's choice).
+const START_SIGMA_M: f64 = 0.02;
+const START_SIGMA_RAD: f64 = 1.0 * std::f64::consts::PI / 180.0;
+/// Odometry's error growth, as variances per metre driven and per radian
+/// turned: the seed's wheel slip and slack (DESIGN.md §2: ±1.7° of slack
+/// per wheel, about 0.42° of heading when one wheel is in slack), taken
+/// generously so that the scans, not the wheels, win where they see walls.
+const ALONG_VAR_M2_PER_M: f64 = 0.02 * 0.02;
+const ACROSS_VAR_M2_PER_M: f64 = 0.005 * 0.005;
+const HEADING_VAR_RAD2_PER_M: f64 = 0.05 * 0.05;
+const HEADING_VAR_RAD2_PER_RAD: f64 = 0.05 * 0.05;
+/// Returns past the reliable range come back too short (DESIGN.md §2):
+/// their σ is this many times a reliable one's.
+const BEYOND_RELIABLE_SIGMA_FACTOR: f64 = 2.0;
+/// A scan's residuals are not independent (the map's cells, the beam
+/// pattern): each point counts as this fraction of an independent one.
+const POINT_INFORMATION_SHARE: f64 = 0.02;
 
 impl Tracker {
     fn new(grid: &OccupancyGrid, lidar: &LidarProfile) -> Tracker {
@@ -107,13 +137,103 @@ impl Tracker {
             field: LikelihoodField::new(grid, FIELD_REACH_M),
             matcher: ScanMatcher::default(),
             lidar: lidar.clone(),
+            resolution_m: grid.resolution_m,
+            state: None,
         }
     }
 
-    fn track(&self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
-        let points = scan_points(scan, &self.lidar);
-        self.matcher.fit(&self.field, odom, &points).map(|m| m.pose)
+    /// Start tracking from a fix (after `localize`).
+    fn start_from(&mut self, fix: &Fix) {
+        self.state = Some((fix.pose, Matrix3::from(fix.covariance)));
     }
+
+    fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
+        let covariance = match self.state {
+            None => Matrix3::from_diagonal(&Vector3::new(
+                START_SIGMA_M.powi(2),
+                START_SIGMA_M.powi(2),
+                START_SIGMA_RAD.powi(2),
+            )),
+            Some((last, covariance)) => propagate(last, odom, covariance),
+        };
+        let points = weighted_scan_points(scan, &self.lidar, self.resolution_m);
+        let Some(information) = covariance.try_inverse() else {
+            self.state = Some((odom, covariance));
+            return None;
+        };
+        // Where the estimate may be metres off after open floor, its walls
+        // lie that far from the scan's: widen the outlier gate with the
+        // position's σ (3σ), up to where the distance field ends.
+        let sigma_m = covariance[(0, 0)].max(covariance[(1, 1)]).sqrt();
+        let gate_m = (self.matcher.inlier_distance_m + 3.0 * sigma_m).min(0.9 * FIELD_REACH_M);
+        match self
+            .matcher
+            .fit_with_prior(&self.field, odom, &information, &points, gate_m)
+        {
+            Some(fit) => {
+                let posterior = fit.information.try_inverse().unwrap_or(covariance);
+                self.state = Some((fit.pose, symmetric(posterior)));
+                Some(fit.pose)
+            }
+            None => {
+                self.state = Some((odom, covariance));
+                None
+            }
+        }
+    }
+}
+
+/// The covariance of `now`, `last`'s with odometry's error for the motion
+/// between them added (first-order: the heading's error sweeps the position).
+fn propagate(last: Pose2, now: Pose2, covariance: Matrix3<f64>) -> Matrix3<f64> {
+    let (gx, gy) = (now.x_m - last.x_m, now.y_m - last.y_m);
+    let travelled_m = gx.hypot(gy);
+    let turned_rad = crate::localize::odometry::wrap_angle(now.theta_rad - last.theta_rad).abs();
+    let f = Matrix3::new(1.0, 0.0, -gy, 0.0, 1.0, gx, 0.0, 0.0, 1.0);
+    let (c, s) = (now.theta_rad.cos(), now.theta_rad.sin());
+    let rotation = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+    let q = Matrix3::from_diagonal(&Vector3::new(
+        ALONG_VAR_M2_PER_M * travelled_m,
+        ACROSS_VAR_M2_PER_M * travelled_m,
+        HEADING_VAR_RAD2_PER_M * travelled_m + HEADING_VAR_RAD2_PER_RAD * turned_rad,
+    ));
+    symmetric(f * covariance * f.transpose() + rotation * q * rotation.transpose())
+}
+
+fn symmetric(m: Matrix3<f64>) -> Matrix3<f64> {
+    (m + m.transpose()) * 0.5
+}
+
+/// Every second return up to the lidar's maximum range, weighted by its
+/// range noise (the datasheet's ±1 % above 1 m, `range_noise_fraction`)
+/// and the map's cell size; past the reliable range, down-weighted.
+fn weighted_scan_points(
+    scan: &LaserScan,
+    lidar: &LidarProfile,
+    resolution_m: f64,
+) -> Vec<WeightedPoint> {
+    // A wall's edge lies anywhere in its cell: the uniform's σ.
+    let map_var_m2 = resolution_m.powi(2) / 12.0;
+    scan.ranges_m
+        .iter()
+        .enumerate()
+        .step_by(2)
+        .filter_map(|(i, &r)| {
+            let r = f64::from(r);
+            (r.is_finite() && r >= lidar.min_range_m && r <= lidar.max_range_m).then(|| {
+                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
+                let mut sigma_m = lidar.range_noise_fraction * r.max(1.0);
+                if r > lidar.reliable_range_m {
+                    sigma_m *= BEYOND_RELIABLE_SIGMA_FACTOR;
+                }
+                WeightedPoint {
+                    x_m: lidar.mount_forward_m + r * a.cos(),
+                    y_m: r * a.sin(),
+                    weight_per_m2: POINT_INFORMATION_SHARE / (sigma_m.powi(2) + map_var_m2),
+                }
+            })
+        })
+        .collect()
 }
 
 /// The reliable returns of a scan as points in the robot frame, every
@@ -166,10 +286,12 @@ impl Localizer for ParticleFilterLocalizer {
             }
             LocalizeStep::Done(est) => {
                 self.global = None;
-                GlobalStep::Done(Fix {
+                let fix = Fix {
                     pose: est.pose,
                     covariance: est.covariance,
-                })
+                };
+                self.tracker.start_from(&fix);
+                GlobalStep::Done(fix)
             }
         }
     }
@@ -311,7 +433,9 @@ impl Localizer for ScanMatchLocalizer {
             None => s.confirmed.clear(),
         }
         if s.confirmed.len() >= CONFIRM_SCANS {
-            return GlobalStep::Done(fix_of(&s.confirmed));
+            let fix = fix_of(&s.confirmed);
+            self.tracker.start_from(&fix);
+            return GlobalStep::Done(fix);
         }
         self.search = Some(s);
         still
