@@ -407,7 +407,8 @@ fn follows_a_figure_eight() {
 #[test]
 fn follows_the_seeds_test_course() {
     // missions/test-course.mis: straights, 90° turns, an arc, sharp turns
-    // and self-crossings; the seed's requirement is 20 cm.
+    // and self-crossings; the seed's requirement is 20 cm, the aim on an
+    // ideal unicycle 3 cm (0.028 m measured with the robot's Q).
     let corners = [
         (1.0, 1.0),
         (5.0, 1.0),
@@ -424,7 +425,7 @@ fn follows_the_seeds_test_course() {
         (8.5, 3.0),
         (1.0, 1.0),
     ];
-    check_course("seed test course, 0.07 m", &densify(&corners, 0.07), 0.05);
+    check_course("seed test course, 0.07 m", &densify(&corners, 0.07), 0.035);
 }
 
 #[test]
@@ -446,7 +447,7 @@ fn follows_the_seeds_test_course_given_as_its_corners_only() {
         (8.5, 3.0),
         (1.0, 1.0),
     ];
-    check_course("seed test course, corners", &corners, 0.05);
+    check_course("seed test course, corners", &corners, 0.035);
 }
 
 #[test]

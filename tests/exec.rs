@@ -288,8 +288,9 @@ fn ctrl_c_stops_checkpoints_and_resume_finishes() {
     assert_eq!(
         done.status.code(),
         Some(1),
-        "{}",
-        String::from_utf8_lossy(&done.stdout)
+        "{}\n{}",
+        String::from_utf8_lossy(&done.stdout),
+        String::from_utf8_lossy(&done.stderr)
     );
     let dir = run_dir(&out);
     let rep = report(&dir);

@@ -871,23 +871,22 @@ fn global_localization_success_rate_over_50_random_starts() {
             .unwrap_or(default)
     };
     let poses = var("ROVER_PF_POSES", 50) as usize;
-    let plant = figure(
-        "plant",
-        poses,
-        var("ROVER_PF_SEED", 1000),
-        var("ROVER_PF_LIMIT_S", 10) as f64,
-    );
-    plant.report(&format!("plant ({poses} poses)"));
+    let seed = var("ROVER_PF_SEED", 1000);
     let limit_s = var("ROVER_PF_LIMIT_S", 10) as f64;
-    let seed_room = figure(
-        "seed-room",
-        poses,
-        var("ROVER_PF_SEED", 1000) + 3000,
-        limit_s,
-    );
-    seed_room.report(&format!("seed-room ({poses} poses)"));
-    let room = figure("test-room", 50, 2000, 10.0);
-    room.report("test-room (50 poses)");
+    // ROVER_PF_ROOMS=seed-room (a comma list) runs only those rooms.
+    let rooms =
+        std::env::var("ROVER_PF_ROOMS").unwrap_or_else(|_| "plant,seed-room,test-room".into());
+    let wanted = |room: &str| rooms.split(',').any(|r| r.trim() == room);
+    if wanted("plant") {
+        figure("plant", poses, seed, limit_s).report(&format!("plant ({poses} poses)"));
+    }
+    if wanted("seed-room") {
+        figure("seed-room", poses, seed + 3000, limit_s)
+            .report(&format!("seed-room ({poses} poses)"));
+    }
+    if wanted("test-room") {
+        figure("test-room", 50, 2000, 10.0).report("test-room (50 poses)");
+    }
 }
 
 /// Localize in the plant's south hall, track, then carry the robot into the
