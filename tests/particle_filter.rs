@@ -371,6 +371,9 @@ fn kld_sampling_shrinks_a_tight_set_and_keeps_a_spread_one() {
     );
 }
 
+/// How far `march_scan`'s beams reach: the seed's 3.5 m.
+const MARCH_RANGE_M: f64 = 3.5;
+
 /// A perfect scan of `g` from `pose` by marching rays, as lidar points in
 /// the robot frame (no mount offset).
 fn march_scan(g: &OccupancyGrid, pose: Pose2, beams: usize) -> Vec<(f64, f64)> {
@@ -378,7 +381,7 @@ fn march_scan(g: &OccupancyGrid, pose: Pose2, beams: usize) -> Vec<(f64, f64)> {
         .filter_map(|i| {
             let a = i as f64 * std::f64::consts::TAU / beams as f64;
             let mut r = 0.05;
-            while r < 3.5 {
+            while r < MARCH_RANGE_M {
                 let (x, y) = (
                     pose.x_m + r * (pose.theta_rad + a).cos(),
                     pose.y_m + r * (pose.theta_rad + a).sin(),
@@ -420,7 +423,12 @@ fn the_template_locator_proposes_the_true_pose() {
 #[test]
 fn the_filter_tracks_a_known_start_and_skips_bad_input() {
     let g = small_room();
-    let mut pf = ParticleFilter::new(&g, ParticleFilterParams::default(), 11);
+    // march_scan's beams reach 3.5 m: the filter's range limit with them.
+    let params = ParticleFilterParams {
+        z_max_m: MARCH_RANGE_M,
+        ..ParticleFilterParams::default()
+    };
+    let mut pf = ParticleFilter::new(&g, params, 11);
     let truth = Pose2 {
         x_m: 2.0,
         y_m: 1.5,

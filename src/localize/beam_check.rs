@@ -15,8 +15,8 @@ use crate::robot::Pose2;
 const SHORT_CREDIT: f64 = 0.5;
 
 /// One beam in the robot frame: where it starts, its direction, and what
-/// it saw: `Some(range)` within the reliable range, `None` for nothing
-/// within it.
+/// it saw: `Some(range)` within the range the check casts to, `None` for
+/// nothing within it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ray {
     pub origin: (f64, f64),
@@ -41,7 +41,7 @@ pub struct BeamCheck {
     origin: (f64, f64),
     /// Occupied, unknown: a beam stops there.
     blocked: Vec<bool>,
-    /// Beams reach this far (the seed's reliable range).
+    /// Beams reach this far (localization casts to the URG's 4.095 m).
     max_range_m: f64,
     /// A return within this of the cast range agrees.
     tolerance_m: f64,

@@ -1,7 +1,7 @@
 //! From a lidar scan to the points a localizer weighs: the lidar mount
 //! transform (DESIGN.md §3.3: 0.15 m ahead of the robot's centre), the
-//! readings the seed drops (beyond 3.5 m they come back too short; below
-//! 20 mm, 0 and NaN are error codes), and beam subsampling (AMCL's
+//! readings that say nothing (below 20 mm, 0 and NaN are error codes; past
+//! the URG's 4.095 m there is no return), and beam subsampling (AMCL's
 //! `laser_max_beams`: evenly spaced beams, since neighbours say nearly the
 //! same and the likelihood model treats them as independent).
 
@@ -15,7 +15,11 @@ pub struct BeamSelector {
     pub mount_forward_m: f64,
     /// URG-04LX minimum range, 20 mm.
     pub min_range_m: f64,
-    /// The seed drops readings beyond 3.5 m (DESIGN.md §2).
+    /// Readings past this are "no return". The seed dropped them past 3.5 m
+    /// (DESIGN.md §2: beyond that they come back too short); rover keeps
+    /// them to the URG's 4.095 m and the filter weighs those past 3.5 m
+    /// with a wider σ (`ParticleFilterParams::far_sigma_hit_m`): in the
+    /// middle of the seed room only far walls are in view.
     pub max_range_m: f64,
 }
 
@@ -24,7 +28,7 @@ impl BeamSelector {
         BeamSelector {
             mount_forward_m: profile.lidar.mount_forward_m,
             min_range_m: profile.lidar.min_range_m,
-            max_range_m: profile.lidar.reliable_range_m,
+            max_range_m: profile.lidar.max_range_m,
         }
     }
 

@@ -5,8 +5,8 @@
 //! 1. **Look round**: spin on the spot (`spin_radps`), stitching the scans
 //!    by odometry into a panorama until the robot has turned
 //!    `panorama_turn_rad` (the 240° field of view then covers the circle).
-//!    A look round with too few usable returns (the middle of a big room:
-//!    the seed drops readings past 3.5 m) makes it creep forward instead,
+//!    A look round with too few usable returns (the middle of a big room,
+//!    walls past the URG's 4.095 m) makes it creep forward instead,
 //!    while nothing is close ahead.
 //! 2. **Seed** (the seed's design, DESIGN.md §3 row 5): template-match the
 //!    panorama against the map ([`TemplateLocator`]) and put particles
@@ -288,7 +288,8 @@ impl GlobalLocalization {
         seed: u64,
     ) -> GlobalLocalization {
         let mut filter_params = params.filter.clone();
-        filter_params.z_max_m = profile.lidar.reliable_range_m;
+        filter_params.z_max_m = profile.lidar.max_range_m;
+        filter_params.reliable_range_m = profile.lidar.reliable_range_m;
         filter_params.sensor_forward_m = profile.lidar.mount_forward_m;
         GlobalLocalization {
             beams: BeamSelector::from_profile(profile),
@@ -308,7 +309,7 @@ impl GlobalLocalization {
             sweep: Vec::new(),
             last_rays: Vec::new(),
             last_misses: Vec::new(),
-            beam_check: BeamCheck::new(map, profile.lidar.reliable_range_m, BEAM_TOLERANCE_M),
+            beam_check: BeamCheck::new(map, profile.lidar.max_range_m, BEAM_TOLERANCE_M),
             turned_rad: 0.0,
             travelled_m: 0.0,
             turned_blind_rad: 0.0,
@@ -524,7 +525,7 @@ impl GlobalLocalization {
         }
         // Converged, but the filter is overconfident by design (beams
         // taken as independent): a place that looks the same within the
-        // lidar's 3.5 m would win or lose by chance. So judge the whole
+        // lidar's range would win or lose by chance. So judge the whole
         // sweep at the estimate, at every hypothesis still open and at
         // every place template matching proposes.
         self.rivals_checked_s = now_s;

@@ -66,8 +66,14 @@ pub struct ParticleFilterParams {
     pub z_hit: f64,
     /// AMCL `laser_z_rand` 0.05.
     pub z_rand: f64,
-    /// z_max of the random term: the seed's 3.5 m range limit.
+    /// z_max of the random term: the lidar's range limit (the URG's 4.095 m).
     pub z_max_m: f64,
+    /// Returns farther than this from the lidar are less trusted: the
+    /// seed's 3.5 m (DESIGN.md §2: past it the URG reads too short)...
+    pub reliable_range_m: f64,
+    /// ...and weigh with this σ instead of `sigma_hit_m`: twice it, as the
+    /// tracker's σ doubles there (modules/localizer.rs). Rover's choice.
+    pub far_sigma_hit_m: f64,
     /// A return this far from every mapped wall, reached without crossing
     /// one, hit something the map lacks (a chair, a cart): it weighs
     /// `z_short`, not z_rand, the beam model's "short" reading (Thrun et
@@ -130,7 +136,9 @@ impl Default for ParticleFilterParams {
             sigma_hit_m: 0.1,
             z_hit: 0.95,
             z_rand: 0.05,
-            z_max_m: 3.5,
+            z_max_m: 4.095,
+            reliable_range_m: 3.5,
+            far_sigma_hit_m: 0.2,
             unmapped_min_m: 0.3,
             z_short: 0.1,
             sensor_forward_m: 0.15,
@@ -451,6 +459,9 @@ impl ParticleFilter {
     pub fn log_likelihood(&self, pose: Pose2, points: &[(f64, f64)]) -> f64 {
         let pr = &self.params;
         let two_sigma_sq = 2.0 * pr.sigma_hit_m.max(1e-6).powi(2);
+        let two_far_sigma_sq = 2.0 * pr.far_sigma_hit_m.max(1e-6).powi(2);
+        // Range² from the lidar, which sits `sensor_forward_m` ahead.
+        let reliable_sq = pr.reliable_range_m.powi(2);
         let rand = pr.z_rand / pr.z_max_m.max(1e-6);
         let far = pr.likelihood_max_dist_m;
         let (s, c) = pose.theta_rad.sin_cos();
@@ -464,7 +475,13 @@ impl ParticleFilter {
                 let (x, y) = (pose.x_m + c * qx - s * qy, pose.y_m + s * qx + c * qy);
                 let sampled = self.field.sample(x, y);
                 let d = sampled.map_or(far, |(d, _, _)| d.abs());
-                let p = pr.z_hit * (-d * d / two_sigma_sq).exp() + rand;
+                let range_sq = (qx - pr.sensor_forward_m).powi(2) + qy * qy;
+                let spread = if range_sq > reliable_sq {
+                    two_far_sigma_sq
+                } else {
+                    two_sigma_sq
+                };
+                let p = pr.z_hit * (-d * d / spread).exp() + rand;
                 let unmapped =
                     d >= pr.unmapped_min_m && sampled.is_some_and(|(d, _, _)| d > 0.0) && {
                         let (dx, dy) = (x - sensor.0, y - sensor.1);

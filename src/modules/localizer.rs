@@ -2,10 +2,15 @@
 //! (every scan after it, fitted to the map) from scans and odometry.
 //!
 //! - `particle-filter` (the seed's, DESIGN.md §3.5): the
-//!   [`GlobalLocalization`] state machine for `localize`; tracking by a
-//!   Gauss-Newton fit of each scan to the map's distance field, from the
-//!   odometry pose (what rover has always done after `localize`).
-//! - `scan-match`: tracking only, the same fits. `localize near PLACE`
+//!   [`GlobalLocalization`] state machine for `localize`; then the shared
+//!   [`Tracker`]: each scan is fitted to the map's distance field as a MAP
+//!   estimate against the odometry-propagated pose and its covariance (an
+//!   iterated-EKF update, Bell & Cathey 1993), starting from the fix's
+//!   covariance. Returns out to the lidar's full 4.095 m count, those past
+//!   the reliable 3.5 m with twice the noise, so the pose holds in open
+//!   floor where only far walls are in view; with no wall in view at all
+//!   it is dead reckoning, and the covariance says so.
+//! - `scan-match`: tracking only, the same tracker. `localize near PLACE`
 //!   stands still, searches poses round the place (±0.5 m, every 15° of
 //!   heading: `near` names where the robot is, not which way it faces; in
 //!   the plant it starts beside the dock facing away from it) for the fit
