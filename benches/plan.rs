@@ -1,6 +1,8 @@
 //! `rover plan` on the 10 m × 10 m plant map at 5 cm (220 × 220 cells):
 //! the whole pipeline including the roadmap build, and a query on a cached
-//! roadmap. Run: `cargo bench --bench plan`.
+//! roadmap; then the same on the Nav2 depot (30 m × 15 m) at its own 5 cm and
+//! resampled to 3 cm, where the query must go along the roadmap.
+//! Run: `cargo bench --bench plan`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rover::map::Map;
@@ -42,5 +44,33 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The depot at `resolution_m`: build and query, and query alone.
+fn depot(c: &mut Criterion) {
+    let yaml = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ros_maps/nav2_depot/depot.yaml");
+    let shipped = Map::load(&yaml).expect("depot map");
+    for (label, resolution_m) in [("5 cm", 0.05), ("3 cm", 0.03)] {
+        let grid = shipped.grid.resampled(resolution_m).expect("resampled");
+        let map = Map::from_grid(grid, "depot.pgm");
+        let grid = &map.grid;
+        let (a, b) = (
+            grid.world_to_cell(4.0, 1.5).unwrap(),
+            grid.world_to_cell(8.5, 4.5).unwrap(),
+        );
+        let build = || {
+            let t = rover::bundle::traversability(&map, &Places::default(), 0.2);
+            RoadmapPlanner::new(t, rover::plan::skeleton::zhang)
+        };
+        let cached = build();
+        let path = cached.plan(a, b).expect("a path");
+        assert_eq!(path.route, rover::plan::Route::Roadmap, "{label}");
+        c.bench_function(&format!("plan depot {label}: inflate + roadmap build + query"), |bch| {
+            bch.iter(|| black_box(build().plan(a, b).map(|p| p.length_cells)))
+        });
+        c.bench_function(&format!("plan depot {label}: query on a cached roadmap"), |bch| {
+            bch.iter(|| black_box(cached.plan(a, b).map(|p| p.length_cells)))
+        });
+    }
+}
+
+criterion_group!(benches, bench, depot);
 criterion_main!(benches);

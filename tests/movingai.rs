@@ -1,7 +1,10 @@
 //! The grid A* on the Moving AI benchmark (Sturtevant 2012): every problem of
 //! the three shipped scenario sets is solved to within 1e-6 of its listed
-//! optimum. Malformed `.map` and `.scen` text gives an error naming the file
-//! and line, never a panic.
+//! optimum. Older-style files (6 significant digits, 0 for "no path") are
+//! judged to the precision they print. Malformed `.map` and `.scen` text
+//! gives an error naming the file and line, never a panic.
+
+mod common;
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -343,4 +346,259 @@ fn scen_command_exit_codes() {
         rover::cmd::scen::run(&missing, true),
         Outcome::IoError
     ));
+}
+
+// ---- older scenario files: 6 significant digits, 0 for no path ----------
+
+/// C++ stream style (`std::cout << length` at its default precision, as the
+/// GPPC, DAO `arena` and StarCraft files were written): 6 significant
+/// digits, trailing zeros dropped.
+fn six_digits(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let lead = v.abs().log10().floor() as i32;
+    let decimals = (5 - lead).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Octile distances from `start` by Dijkstra, no corner cutting: a reference
+/// written apart from `grid_astar`. Cells are (column, row from the top) on
+/// `rows` as a .map lists them; `None` where unreachable.
+fn reference_distances(rows: &[Vec<bool>], start: (usize, usize)) -> Vec<Vec<Option<f64>>> {
+    let (h, w) = (rows.len(), rows[0].len());
+    let mut d = vec![vec![None; w]; h];
+    let mut done = vec![vec![false; w]; h];
+    d[start.1][start.0] = Some(0.0);
+    loop {
+        // O(n²) selection: small maps, and nothing shared with the A*.
+        let mut best: Option<(f64, usize, usize)> = None;
+        for y in 0..h {
+            for x in 0..w {
+                if let (false, Some(v)) = (done[y][x], d[y][x])
+                    && best.is_none_or(|b| v < b.0)
+                {
+                    best = Some((v, x, y));
+                }
+            }
+        }
+        let Some((v, x, y)) = best else { break };
+        done[y][x] = true;
+        for dy in -1i64..=1 {
+            for dx in -1i64..=1 {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                if (dx, dy) == (0, 0) || nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                    continue;
+                }
+                let (nx, ny) = (nx as usize, ny as usize);
+                let diagonal = dx != 0 && dy != 0;
+                if !rows[ny][nx] || (diagonal && (!rows[y][nx] || !rows[ny][x])) {
+                    continue;
+                }
+                let step = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 };
+                if d[ny][nx].is_none_or(|old| v + step < old) {
+                    d[ny][nx] = Some(v + step);
+                }
+            }
+        }
+    }
+    d
+}
+
+/// A 48×32 map with random blocks (seeded) and a walled pocket nothing
+/// reaches, and `count` problems between free cells, listed GPPC style: the
+/// reference length to 6 significant digits, 0 where there is no path.
+/// Returns the .map text, the .scen text, and (expected no path, exact
+/// length) per problem.
+fn old_style_files(seed: u64, count: usize) -> (String, String, Vec<(bool, f64)>) {
+    let (w, h) = (48usize, 32usize);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rows: Vec<Vec<bool>> = (0..h)
+        .map(|_| (0..w).map(|_| rng.random_range(0..100) >= 22).collect())
+        .collect();
+    // The pocket: columns 38..46, rows 2..10, inside a wall of `@`.
+    for (y, row) in rows.iter_mut().enumerate().take(11).skip(1) {
+        for (x, cell) in row.iter_mut().enumerate().take(47).skip(37) {
+            *cell = !(y == 1 || y == 10 || x == 37 || x == 46);
+        }
+    }
+    let mut map = format!("type octile\nheight {h}\nwidth {w}\nmap\n");
+    for row in &rows {
+        map.extend(row.iter().map(|&f| if f { '.' } else { '@' }));
+        map.push('\n');
+    }
+    let free: Vec<(usize, usize)> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .filter(|&(x, y)| rows[y][x])
+        .collect();
+    let pocket: Vec<(usize, usize)> = free
+        .iter()
+        .copied()
+        .filter(|&(x, y)| (38..46).contains(&x) && (2..10).contains(&y))
+        .collect();
+    let mut scen = String::from("version 1\n");
+    let mut truth = Vec::new();
+    for k in 0..count {
+        let start = free[rng.random_range(0..free.len())];
+        // Every fourth goal is in the pocket: a listed 0, no path.
+        let goal = if k % 4 == 3 {
+            pocket[rng.random_range(0..pocket.len())]
+        } else {
+            free[rng.random_range(0..free.len())]
+        };
+        let exact = reference_distances(&rows, start)[goal.1][goal.0];
+        let no_path = exact.is_none() && start != goal;
+        let listed = exact.map_or("0".to_string(), six_digits);
+        scen.push_str(&format!(
+            "{}\told.map\t{w}\t{h}\t{}\t{}\t{}\t{}\t{listed}\n",
+            k / 10,
+            start.0,
+            start.1,
+            goal.0,
+            goal.1
+        ));
+        truth.push((no_path, exact.unwrap_or(0.0)));
+    }
+    (map, scen, truth)
+}
+
+fn scen_json(dir: &Path) -> (i32, serde_json::Value, String) {
+    let scen = dir.join("old.map.scen");
+    let r = common::rover(&["plan", "--scen", scen.to_str().unwrap(), "--json"]);
+    let v = serde_json::from_str(&r.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}\n{}", r.stdout, r.stderr));
+    (r.code, v, r.stderr)
+}
+
+#[test]
+fn six_digit_scenarios_with_no_path_problems_are_all_as_listed() {
+    let dir = TempDir::new("six-digits");
+    let (map, scen, truth) = old_style_files(17, 120);
+    fs::write(dir.0.join("old.map"), &map).unwrap();
+    fs::write(dir.0.join("old.map.scen"), &scen).unwrap();
+    // The file really is coarser than the old 1e-6 rule, and has no-path lines.
+    let rounded = scen
+        .lines()
+        .skip(1)
+        .zip(&truth)
+        .filter(|(l, (_, exact))| {
+            let listed: f64 = l.rsplit('\t').next().unwrap().parse().unwrap();
+            (listed - exact).abs() > 1e-6
+        })
+        .count();
+    let no_path = truth.iter().filter(|t| t.0).count();
+    assert!(rounded >= 20, "only {rounded} lengths lose digits");
+    assert!(no_path >= 20, "only {no_path} no-path problems");
+
+    let (code, v, stderr) = scen_json(&dir.0);
+    let s = &v["summary"];
+    assert_eq!(code, 0, "{s}\n{stderr}");
+    assert_eq!(s["all_optimal"], true, "{s}");
+    assert_eq!(s["count"], 120);
+    assert_eq!(s["expected_no_path"], no_path as u64, "{s}");
+    assert_eq!(s["no_path_confirmed"], no_path as u64, "{s}");
+    assert_eq!(s["optimal_count"], (120 - no_path) as u64, "{s}");
+    assert_eq!(s["unreachable"], 0);
+    assert_eq!(s["path_where_none_listed"], 0);
+    for (p, (none, exact)) in v["problems"].as_array().unwrap().iter().zip(&truth) {
+        assert_eq!(p["expected_no_path"], *none, "{p}");
+        if *none {
+            assert_eq!(p["verdict"], "no_path_as_listed", "{p}");
+            assert!(p["found_length"].is_null(), "{p}");
+        } else {
+            assert_eq!(p["verdict"], "optimal", "{p}");
+            let found = p["found_length"].as_f64().unwrap();
+            assert!((found - exact).abs() < 1e-9, "{p}: exact {exact}");
+            // The tolerance is the printed precision: under 1e-5 relative.
+            let tol = p["tolerance"].as_f64().unwrap();
+            assert!(tol <= 1e-5 * exact.max(1.0), "{p}");
+        }
+    }
+    // The human summary says both kinds.
+    let scen_path = dir.0.join("old.map.scen");
+    let text = common::rover(&["plan", "--scen", scen_path.to_str().unwrap()]);
+    assert_eq!(text.code, 0, "{}", text.stderr);
+    assert!(text.stdout.contains("all optimal: yes"), "{}", text.stdout);
+    assert!(
+        text.stdout.contains(&format!(
+            "{no_path} of {no_path} listed as no path confirmed"
+        )),
+        "{}",
+        text.stdout
+    );
+    assert!(text.stdout.contains("no path, as listed"), "{}", text.stdout);
+}
+
+#[test]
+fn six_digit_scenarios_still_catch_wrong_lengths_and_paths_where_none_is_listed() {
+    let dir = TempDir::new("six-digits-wrong");
+    let (map, scen, truth) = old_style_files(29, 40);
+    fs::write(dir.0.join("old.map"), &map).unwrap();
+    let lines: Vec<&str> = scen.lines().collect();
+    let reachable = truth.iter().position(|t| !t.0 && t.1 > 10.0).unwrap() + 1;
+    let unreachable = truth.iter().position(|t| t.0).unwrap() + 1;
+    let with_length = |line: &str, length: &str| {
+        let mut f: Vec<&str> = line.split('\t').collect();
+        f[8] = length;
+        f.join("\t")
+    };
+    let exact = truth[reachable - 1].1;
+    let cases = [
+        // Off by 2 units in the 6th significant digit: beyond half a unit.
+        (
+            reachable,
+            six_digits(exact * (1.0 + 2e-5)),
+            "not_optimal",
+        ),
+        // A reachable goal listed as no path.
+        (reachable, "0".to_string(), "path_where_none_listed"),
+        // An unreachable goal listed with a length.
+        (unreachable, "12.5".to_string(), "unreachable"),
+    ];
+    for (k, length, verdict) in cases {
+        // One line changed in the whole file, which shows its 6 digits.
+        let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        changed[k] = with_length(lines[k], &length);
+        fs::write(dir.0.join("old.map.scen"), changed.join("\n") + "\n").unwrap();
+        let (code, v, _) = scen_json(&dir.0);
+        let s = &v["summary"];
+        assert_eq!(code, 1, "{}: {s}", changed[k]);
+        assert_eq!(s["all_optimal"], false);
+        assert_eq!(v["problems"][k - 1]["verdict"], verdict, "{}", changed[k]);
+        let wrong = v["problems"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| !matches!(p["verdict"].as_str(), Some("optimal" | "no_path_as_listed")))
+            .count();
+        assert_eq!(wrong, 1, "only the changed line: {s}");
+    }
+    // In a 6-digit file a bare `5` means 5.00000, not "5 give or take 0.5":
+    // 2 + 2√2 = 4.82843 is not it.
+    let open = "type octile\nheight 3\nwidth 3\nmap\n...\n...\n...\n";
+    fs::write(dir.0.join("old.map"), open).unwrap();
+    let scen = "version 1\n0\told.map\t3\t3\t0\t0\t2\t1\t2.41421\n\
+                0\told.map\t3\t3\t0\t0\t2\t2\t3\n";
+    fs::write(dir.0.join("old.map.scen"), scen).unwrap();
+    let (code, v, _) = scen_json(&dir.0);
+    assert_eq!(code, 1, "{v}");
+    assert_eq!(v["problems"][0]["verdict"], "optimal", "{v}");
+    assert_eq!(v["problems"][1]["verdict"], "not_optimal", "{v}");
+}
+
+#[test]
+fn scen_command_passes_the_shipped_8_decimal_file() {
+    let scen = Path::new(DATA).join("arena2.map.scen");
+    let r = common::rover(&["plan", "--scen", scen.to_str().unwrap(), "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let s = &v["summary"];
+    assert_eq!(s["optimal_count"], 910, "{s}");
+    // 8 decimals: the tolerance stays near 5e-9 plus the float slack.
+    assert!(s["max_tolerance"].as_f64().unwrap() < 1e-6, "{s}");
 }

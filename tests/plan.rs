@@ -148,3 +148,79 @@ fn roadmaps_of_real_maps_have_nodes_and_edges() {
         }
     }
 }
+
+/// The Nav2 depot (30 m × 15 m, 5 cm) as shipped, and resampled to 3 cm
+/// cells (nearest neighbour) in a temp folder: (label, map YAML).
+fn depot_at_both_resolutions() -> Vec<(&'static str, std::path::PathBuf)> {
+    let depot = test_data().join("ros_maps/nav2_depot/depot.yaml");
+    let map = rover::map::Map::load(&depot).unwrap();
+    assert_eq!(map.grid.resolution_m, 0.05);
+    let fine = map.grid.resampled(0.03).expect("a 3 cm grid");
+    assert_eq!((fine.width, fine.height), (1007, 512));
+    let dir = temp_dir("plan-depot-3cm");
+    let fine_yaml = dir.join("depot-3cm.yaml");
+    rover::map::Map::from_grid(fine, "depot-3cm.pgm")
+        .save(&fine_yaml)
+        .unwrap();
+    vec![("5 cm", depot), ("3 cm", fine_yaml)]
+}
+
+/// On the depot at 3 cm, the old 40-cell join radius (1.2 m) left these ends
+/// unjoined and `rover plan` fell back to grid A*, hugging the inflated
+/// shelves; with metric joins both resolutions plan on the roadmap, with
+/// clearance and length alike.
+#[test]
+fn the_depot_plans_on_the_roadmap_at_5_cm_and_at_3_cm() {
+    let maps = depot_at_both_resolutions();
+    let pairs = [
+        ((4.0, 1.5), (8.5, 4.5)),
+        ((8.0, 9.5), (15.0, 11.5)),
+        ((27.0, 1.5), (9.0, 10.0)),
+        ((13.0, 5.0), (26.0, 14.5)),
+        ((6.5, 6.0), (25.0, 8.0)),
+        ((15.5, 1.5), (7.0, 11.0)),
+        ((29.5, 4.0), (2.5, 1.0)),
+    ];
+    for (from, to) in pairs {
+        let mut seen = Vec::new();
+        for (label, yaml) in &maps {
+            let (f, t) = (
+                format!("{},{}", from.0, from.1),
+                format!("{},{}", to.0, to.1),
+            );
+            let r = rover(&[
+                "plan",
+                yaml.to_str().unwrap(),
+                "--from",
+                &f,
+                "--to",
+                &t,
+                "--json",
+            ]);
+            assert_eq!(r.code, 0, "{label} {from:?} → {to:?}: {}", r.stderr);
+            let v = json(&r);
+            assert_eq!(
+                v["route"], "roadmap",
+                "{label} {from:?} → {to:?}: {}",
+                v["route"]
+            );
+            seen.push((
+                v["min_clearance_m"].as_f64().unwrap(),
+                v["length_m"].as_f64().unwrap(),
+            ));
+        }
+        let ((c5, l5), (c3, l3)) = (seen[0], seen[1]);
+        eprintln!(
+            "{from:?} → {to:?}: 5 cm {l5:.2} m, clearance {c5:.2} m; 3 cm {l3:.2} m, clearance {c3:.2} m"
+        );
+        // Alike to within a 5 cm cell plus a tenth, and a fifth in length.
+        assert!(
+            (c5 - c3).abs() <= 0.05 + 0.1 * c5.max(c3),
+            "{from:?} → {to:?}: clearance {c5} m at 5 cm, {c3} m at 3 cm"
+        );
+        assert!(
+            (l5 - l3).abs() <= 0.2 * l5,
+            "{from:?} → {to:?}: length {l5} m at 5 cm, {l3} m at 3 cm"
+        );
+    }
+}

@@ -2,9 +2,13 @@
 //! scenario through the grid A*, each length against the listed optimum.
 //!
 //! The map a problem names is looked up beside the scenario file, by the
-//! last component of its name (`dao/arena2.map` → `arena2.map`). Exit 0 when
-//! every length is within [`TOLERANCE`] of the optimum; 1 when one is not, a
-//! goal is unreachable, or a file is malformed; 2 when a file cannot be read.
+//! last component of its name (`dao/arena2.map` → `arena2.map`). Each length
+//! is judged to the precision the file prints it with
+//! ([`Problem::tolerance`]); a listed 0 between distinct cells means "no path
+//! expected", confirmed when the search finds none. Exit 0 when every problem
+//! comes out as listed; 1 when a length is not the optimum, a listed path is
+//! not found, a path is found where none is listed, or a file is malformed;
+//! 2 when a file cannot be read.
 
 use crate::diagnostic::Diagnostic;
 use crate::exit::{Outcome, eprint_diags};
@@ -13,12 +17,42 @@ use crate::plan::{Traversability, grid_astar};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// How far a found length may be from the listed optimum, in cells. The
-/// scenario files list optima to 8 decimals.
-pub const TOLERANCE: f64 = 1e-6;
-
 /// Scenario and map files larger than this are refused.
 const MAX_FILE_BYTES: u64 = 64 << 20;
+
+/// How a problem came out against its listing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// A path of the listed length, to the printed precision.
+    Optimal,
+    /// A path, but not of the listed length.
+    NotOptimal,
+    /// A length is listed, no path was found.
+    Unreachable,
+    /// Listed as no path (0 between distinct cells), and none was found.
+    NoPathAsListed,
+    /// Listed as no path, but a path was found.
+    PathWhereNoneListed,
+}
+
+impl Verdict {
+    /// The problem came out as the file says.
+    fn passes(self) -> bool {
+        matches!(self, Verdict::Optimal | Verdict::NoPathAsListed)
+    }
+
+    /// The text table's mark.
+    fn mark(self) -> &'static str {
+        match self {
+            Verdict::Optimal => "",
+            Verdict::NotOptimal => "  NOT OPTIMAL",
+            Verdict::Unreachable => "  UNREACHABLE",
+            Verdict::NoPathAsListed => "  no path, as listed",
+            Verdict::PathWhereNoneListed => "  PATH FOUND WHERE NONE LISTED",
+        }
+    }
+}
 
 /// One problem's outcome.
 struct Solved<'a> {
@@ -28,12 +62,23 @@ struct Solved<'a> {
 }
 
 impl Solved<'_> {
+    /// How far the found length is from a listed one; `None` when there is
+    /// no path or none is listed.
     fn error(&self) -> Option<f64> {
+        if self.problem.expects_no_path() {
+            return None;
+        }
         self.found.map(|f| (f - self.problem.optimal_length).abs())
     }
 
-    fn is_optimal(&self) -> bool {
-        self.error().is_some_and(|e| e <= TOLERANCE)
+    fn verdict(&self) -> Verdict {
+        match (self.problem.expects_no_path(), self.found) {
+            (true, None) => Verdict::NoPathAsListed,
+            (true, Some(_)) => Verdict::PathWhereNoneListed,
+            (false, None) => Verdict::Unreachable,
+            (false, Some(f)) if self.problem.matches(f) => Verdict::Optimal,
+            (false, Some(_)) => Verdict::NotOptimal,
+        }
     }
 }
 
@@ -99,7 +144,7 @@ pub fn run(scen: &Path, json: bool) -> Outcome {
     } else {
         print_text(scen, &maps, &solved, &summary);
     }
-    if summary.all_optimal {
+    if summary.all_as_listed {
         Outcome::Ok
     } else {
         Outcome::Invalid
@@ -126,16 +171,23 @@ fn fail(d: &Diagnostic, outcome: Outcome) -> Outcome {
 
 struct Summary {
     count: usize,
+    /// Verdict counts.
     optimal: usize,
+    not_optimal: usize,
     unreachable: usize,
-    all_optimal: bool,
+    no_path_listed: usize,
+    no_path_as_listed: usize,
+    path_where_none_listed: usize,
+    /// Every problem came out as listed.
+    all_as_listed: bool,
     median_time_us: f64,
     max_error: f64,
+    max_tolerance: f64,
 }
 
 impl Summary {
     fn of(solved: &[Solved]) -> Summary {
-        let optimal = solved.iter().filter(|s| s.is_optimal()).count();
+        let count = |v: Verdict| solved.iter().filter(|s| s.verdict() == v).count();
         let mut times: Vec<f64> = solved.iter().map(|s| s.time_us).collect();
         times.sort_by(f64::total_cmp);
         let median_time_us = match times.len() {
@@ -145,11 +197,23 @@ impl Summary {
         };
         Summary {
             count: solved.len(),
-            optimal,
-            unreachable: solved.iter().filter(|s| s.found.is_none()).count(),
-            all_optimal: optimal == solved.len(),
+            optimal: count(Verdict::Optimal),
+            not_optimal: count(Verdict::NotOptimal),
+            unreachable: count(Verdict::Unreachable),
+            no_path_listed: solved
+                .iter()
+                .filter(|s| s.problem.expects_no_path())
+                .count(),
+            no_path_as_listed: count(Verdict::NoPathAsListed),
+            path_where_none_listed: count(Verdict::PathWhereNoneListed),
+            all_as_listed: solved.iter().all(|s| s.verdict().passes()),
             median_time_us,
             max_error: solved.iter().filter_map(Solved::error).fold(0.0, f64::max),
+            max_tolerance: solved
+                .iter()
+                .filter(|s| !s.problem.expects_no_path())
+                .map(|s| s.problem.tolerance)
+                .fold(0.0, f64::max),
         }
     }
 }
@@ -182,8 +246,8 @@ fn print_text(
         let p = r.problem;
         let found = r
             .found
-            .map_or_else(|| "unreachable".to_string(), |f| format!("{f:.8}"));
-        let mark = if r.is_optimal() { "" } else { "  NOT OPTIMAL" };
+            .map_or_else(|| "no path".to_string(), |f| format!("{f:.8}"));
+        let mark = r.verdict().mark();
         println!(
             "{:>6} {:>6}  {:>11} {:>11}  {:>14} {:>14.8} {:>9.1}{mark}",
             p.line,
@@ -195,15 +259,25 @@ fn print_text(
             r.time_us
         );
     }
+    let listed_paths = s.count - s.no_path_listed;
     println!(
-        "all optimal: {} ({} of {} within {TOLERANCE:e}; {} unreachable)",
-        if s.all_optimal { "yes" } else { "no" },
+        "all optimal: {} ({} of {} listed paths optimal to the printed precision, \
+         {} not optimal, {} unreachable; {} of {} listed as no path confirmed, \
+         {} with a path found)",
+        if s.all_as_listed { "yes" } else { "no" },
         s.optimal,
-        s.count,
-        s.unreachable
+        listed_paths,
+        s.not_optimal,
+        s.unreachable,
+        s.no_path_as_listed,
+        s.no_path_listed,
+        s.path_where_none_listed
     );
     println!("median time per query: {:.1} µs", s.median_time_us);
-    println!("max error: {:.3e} cells", s.max_error);
+    println!(
+        "max error: {:.3e} cells (largest tolerance {:.3e})",
+        s.max_error, s.max_tolerance
+    );
 }
 
 fn print_json(
@@ -224,8 +298,11 @@ fn print_json(
                 "goal": [p.goal.0, p.goal.1],
                 "found_length": r.found,
                 "optimal_length": p.optimal_length,
+                "expected_no_path": p.expects_no_path(),
+                "tolerance": p.tolerance,
                 "error": r.error(),
-                "optimal": r.is_optimal(),
+                "verdict": r.verdict(),
+                "optimal": r.verdict() == Verdict::Optimal,
                 "time_us": r.time_us,
             })
         })
@@ -241,11 +318,15 @@ fn print_json(
         "summary": {
             "count": s.count,
             "optimal_count": s.optimal,
+            "not_optimal_count": s.not_optimal,
             "unreachable": s.unreachable,
-            "all_optimal": s.all_optimal,
+            "expected_no_path": s.no_path_listed,
+            "no_path_confirmed": s.no_path_as_listed,
+            "path_where_none_listed": s.path_where_none_listed,
+            "all_optimal": s.all_as_listed,
             "median_time_us": s.median_time_us,
             "max_error": s.max_error,
-            "tolerance": TOLERANCE,
+            "max_tolerance": s.max_tolerance,
         },
     });
     println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());

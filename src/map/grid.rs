@@ -184,3 +184,41 @@ fn is_free_value(v: i8) -> bool {
 fn is_occupied_value(v: i8) -> bool {
     v >= OCCUPIED_MIN
 }
+
+impl OccupancyGrid {
+    /// The same map at `resolution_m`, by nearest neighbour: each new cell
+    /// takes the value of the old cell holding its centre. Same origin; the
+    /// extent is rounded to whole new cells. Nothing finer than the old cells
+    /// appears; this shows how resolution alone changes what reads a grid.
+    /// `None` for a non-positive or non-finite resolution, or an empty result.
+    pub fn resampled(&self, resolution_m: f64) -> Option<OccupancyGrid> {
+        if !(resolution_m.is_finite() && resolution_m > 0.0) {
+            return None;
+        }
+        let cells = |m: f64| (m / resolution_m).round();
+        let (w, h) = (cells(self.width_m()), cells(self.height_m()));
+        if !(w >= 1.0 && h >= 1.0 && w * h <= usize::MAX as f64) {
+            return None;
+        }
+        let (w, h) = (w as usize, h as usize);
+        let old = |c: usize, n: usize| {
+            let v = ((c as f64 + 0.5) * resolution_m / self.resolution_m).floor();
+            (v as usize).min(n.saturating_sub(1))
+        };
+        let cols: Vec<usize> = (0..w).map(|cx| old(cx, self.width)).collect();
+        let mut data = Vec::with_capacity(w.checked_mul(h)?);
+        for cy in 0..h {
+            let row = old(cy, self.height) * self.width;
+            data.extend(cols.iter().map(|&ox| self.data.get(row + ox).copied().unwrap_or(UNKNOWN)));
+        }
+        Some(OccupancyGrid {
+            width: w,
+            height: h,
+            resolution_m,
+            origin_x_m: self.origin_x_m,
+            origin_y_m: self.origin_y_m,
+            origin_yaw_rad: self.origin_yaw_rad,
+            data,
+        })
+    }
+}

@@ -24,7 +24,11 @@ pub use distance::distance_transform;
 pub use grid_astar::{GridPath, grid_astar};
 pub use inflate::{Footprint, Traversability, nearest_free};
 pub use obstacle_layer::{FloorRay, ObstacleLayer};
-pub use planner::{BuildTimes, CellPath, PlanError, RoadmapPlanner, Route, Skeletonize};
-pub use roadmap::{NodeKind, RoadEdge, RoadNode, Roadmap};
+pub use planner::{
+    BuildTimes, CellPath, OPENING_RADIUS_M, PlanError, RoadmapPlanner, Route, Skeletonize,
+};
+pub use roadmap::{
+    JOIN_MAX_RADIUS_M, JOIN_RADIUS_M, NodeKind, RoadEdge, RoadNode, Roadmap, metres_to_cells,
+};
 pub use shortcut::{densify, line_of_sight, shortcut};
 pub use spline::smooth;

@@ -13,6 +13,12 @@
 //!   convention, row 0 at the **bottom**, so the file's first map row is grid
 //!   row `height - 1`; [`Problem::cells`] converts a problem's ends the same
 //!   way. Path lengths do not depend on the flip.
+//! - **Precision.** Newer files print optima to 8 decimals; older ones (GPPC,
+//!   the DAO `arena` set, StarCraft maps) print 6 significant digits, C++
+//!   stream style, dropping trailing zeros (`1.41421`, `12.5`, `5`). Each
+//!   problem carries the [`Problem::tolerance`] its printed digits allow.
+//! - **No path.** A listed length of 0 between two distinct cells marks a
+//!   problem with no path ([`Problem::expects_no_path`]).
 //! - **Errors** name the file and the line (and column, where one field or
 //!   character is wrong); no input panics.
 
@@ -36,6 +42,77 @@ pub struct Problem {
     pub goal: (usize, usize),
     /// In cells: straight moves cost 1, diagonals √2, no corner cutting.
     pub optimal_length: f64,
+    /// How far a found length may be from `optimal_length` and still be the
+    /// optimum the file printed, cells: half a unit in the last digit the
+    /// file gives (see [`printed_tolerance`]) plus [`FLOAT_SLACK`].
+    pub tolerance: f64,
+}
+
+/// Slack for floating-point arithmetic on either side (the generator's
+/// sums, ours), relative to the length; at least this much absolute.
+pub const FLOAT_SLACK: f64 = 1e-9;
+
+/// The decimal exponent of the last digit a number's text prints and how
+/// many significant digits it prints: `"1.41421"` → (-5, 6), `"29"` → (0, 2),
+/// `"5.00000000"` → (-8, 9), `"1.5e+03"` → (2, 2). `None` when the text is
+/// not a plain decimal number.
+fn printed_digits(text: &str) -> Option<(i32, usize)> {
+    let t = text.trim();
+    let (mantissa, exponent) = match t.find(['e', 'E']) {
+        Some(i) => (&t[..i], t[i + 1..].parse::<i32>().ok()?),
+        None => (t, 0),
+    };
+    let mantissa = mantissa.strip_prefix('+').unwrap_or(mantissa);
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    if (int.is_empty() && frac.is_empty())
+        || !int.bytes().chain(frac.bytes()).all(|b| b.is_ascii_digit())
+    {
+        return None;
+    }
+    let digits: String = format!("{int}{frac}");
+    let significant = digits.trim_start_matches('0').len().max(1);
+    let last = exponent.checked_sub(i32::try_from(frac.len()).ok()?)?;
+    Some((last, significant))
+}
+
+/// Half a unit in the last printed digit of `text`, the value it prints being
+/// `value` and the file printing `file_significant` significant digits with
+/// trailing zeros dropped (`None` for a file of fixed decimals, which keeps
+/// them): in such a file `5` stands for `5.00000`, so the unit is that of the
+/// file's last significant digit, not of the `5`.
+pub fn printed_tolerance(text: &str, value: f64, file_significant: Option<usize>) -> f64 {
+    let slack = FLOAT_SLACK * value.abs().max(1.0);
+    let Some((mut last, _)) = printed_digits(text) else {
+        return slack;
+    };
+    if let Some(s) = file_significant
+        && value > 0.0
+    {
+        // The exponent of the leading digit; s digits from there.
+        let lead = value.log10().floor() as i32;
+        last = last.min(lead + 1 - s as i32);
+    }
+    0.5 * 10f64.powi(last) + slack
+}
+
+/// Whether a file's length texts read as C++-stream style, a fixed count of
+/// significant digits with trailing zeros dropped, and if so how many: no
+/// fraction ends in `0`, and at least one line prints a fraction (so the
+/// count is seen). A file of fixed decimals (`%.8f`) keeps its zeros.
+fn file_significant_digits(texts: &[&str]) -> Option<usize> {
+    let mut most = None;
+    for t in texts {
+        let t = t.trim();
+        let mantissa = t.split(['e', 'E']).next().unwrap_or(t);
+        if let Some((_, frac)) = mantissa.split_once('.') {
+            if frac.is_empty() || frac.ends_with('0') {
+                return None;
+            }
+            let (_, s) = printed_digits(t)?;
+            most = Some(most.map_or(s, |m: usize| m.max(s)));
+        }
+    }
+    most
 }
 
 /// Parse a `.map` file's text. `file` only names it in errors.
@@ -179,6 +256,7 @@ pub fn parse_scen(file: &Path, text: &str) -> Result<Vec<Problem>, Diagnostic> {
         }
     }
     let mut problems = Vec::new();
+    let mut length_texts = Vec::new();
     for (i, l) in lines {
         let n = i + 1;
         if l.trim().is_empty() {
@@ -238,13 +316,21 @@ pub fn parse_scen(file: &Path, text: &str) -> Result<Vec<Problem>, Diagnostic> {
             start: (whole(4, "start x")?, whole(5, "start y")?),
             goal: (whole(6, "goal x")?, whole(7, "goal y")?),
             optimal_length,
+            tolerance: 0.0,
         });
+        length_texts.push(fields[8]);
     }
     if problems.is_empty() {
         return Err(Diagnostic::file_error(
             file,
             "the scenario holds no problems",
         ));
+    }
+    // The precision of each length depends on the file's style, so it is set
+    // once every line is read.
+    let significant = file_significant_digits(&length_texts);
+    for (p, text) in problems.iter_mut().zip(&length_texts) {
+        p.tolerance = printed_tolerance(text, p.optimal_length, significant);
     }
     Ok(problems)
 }
@@ -260,6 +346,17 @@ fn is_version_1(line: &str) -> bool {
 pub type Ends = ((usize, usize), (usize, usize));
 
 impl Problem {
+    /// A listed length of 0 between two distinct cells: the file says there
+    /// is no path.
+    pub fn expects_no_path(&self) -> bool {
+        self.optimal_length == 0.0 && self.start != self.goal
+    }
+
+    /// Whether a found length is the listed optimum, to the printed precision.
+    pub fn matches(&self, found: f64) -> bool {
+        (found - self.optimal_length).abs() <= self.tolerance
+    }
+
     /// The start and goal as grid cells of `map` (row 0 at the bottom), after
     /// checking that the map is the size the scenario says and that both ends
     /// lie on it, on passable cells. `scen` names the scenario in errors.
@@ -313,5 +410,35 @@ mod tests {
             p[0].cells(Path::new("m.scen"), &t).unwrap(),
             ((0, 1), (1, 0))
         );
+    }
+
+    #[test]
+    fn printed_digits_read_the_last_place() {
+        assert_eq!(printed_digits("1.41421"), Some((-5, 6)));
+        assert_eq!(printed_digits("29"), Some((0, 2)));
+        assert_eq!(printed_digits("5.00000000"), Some((-8, 9)));
+        assert_eq!(printed_digits("1.5e+03"), Some((2, 2)));
+        assert_eq!(printed_digits("0"), Some((0, 1)));
+        assert_eq!(printed_digits("x"), None);
+        assert_eq!(printed_digits("."), None);
+    }
+
+    #[test]
+    fn tolerance_follows_the_file_style() {
+        // Fixed decimals: each line's own last place.
+        let t = printed_tolerance("5.00000000", 5.0, None);
+        assert!(t > 5e-9 && t < 1e-8, "{t}");
+        // Six significant digits, zeros dropped: `5` is 5.00000.
+        let texts = ["1.41421", "5", "123.457"];
+        let s = file_significant_digits(&texts);
+        assert_eq!(s, Some(6));
+        let t = printed_tolerance("5", 5.0, s);
+        assert!(t > 5e-6 && t < 6e-6, "{t}");
+        let t = printed_tolerance("123.457", 123.457, s);
+        assert!(t > 5e-4 && t < 6e-4, "{t}");
+        // A file that keeps trailing zeros is fixed-decimal.
+        assert_eq!(file_significant_digits(&["1.41421356", "5.00000000"]), None);
+        // Integers only: no fraction seen, each line on its own.
+        assert_eq!(file_significant_digits(&["5", "7"]), None);
     }
 }

@@ -62,30 +62,45 @@ pub enum PlanError {
     NoPath,
 }
 
-/// Morphological opening by one cell (erode, then dilate), as the seed did
-/// before skeletonising: it removes one-cell spurs and specks.
-fn open_once(w: usize, h: usize, img: &[bool]) -> Vec<bool> {
+/// The opening before skeletonising removes free specks and slivers about
+/// this wide, so they grow no skeleton spurs: one cell on the 5 cm maps, as
+/// the seed had it.
+pub const OPENING_RADIUS_M: f64 = 0.05;
+
+/// Morphological opening by a square of `radius` cells (erode, then dilate),
+/// as the seed did before skeletonising (with one cell): it removes spurs and
+/// specks narrower than the square. Each pass is `radius` 3×3 passes.
+fn open(w: usize, h: usize, img: &[bool], radius: usize) -> Vec<bool> {
+    let mut out = img.to_vec();
+    for _ in 0..radius {
+        out = pass3(w, h, &out, true);
+    }
+    for _ in 0..radius {
+        out = pass3(w, h, &out, false);
+    }
+    out
+}
+
+/// One 3×3 erosion (`erode`) or dilation.
+fn pass3(w: usize, h: usize, img: &[bool], erode: bool) -> Vec<bool> {
     let at = |v: &[bool], x: isize, y: isize| {
         x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && v[y as usize * w + x as usize]
     };
-    let pass = |src: &[bool], erode: bool| -> Vec<bool> {
-        (0..w * h)
-            .map(|i| {
-                let (x, y) = ((i % w) as isize, (i / w) as isize);
-                let mut all = true;
-                let mut any = false;
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let v = at(src, x + dx, y + dy);
-                        all &= v;
-                        any |= v;
-                    }
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            let mut all = true;
+            let mut any = false;
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let v = at(img, x + dx, y + dy);
+                    all &= v;
+                    any |= v;
                 }
-                if erode { all } else { any }
-            })
-            .collect()
-    };
-    pass(&pass(img, true), false)
+            }
+            if erode { all } else { any }
+        })
+        .collect()
 }
 
 impl RoadmapPlanner {
@@ -94,7 +109,8 @@ impl RoadmapPlanner {
         let t0 = Instant::now();
         let clearance_cells = super::distance_transform(w, h, |x, y| !traversable.is_free(x, y));
         let t1 = Instant::now();
-        let opened: Vec<bool> = open_once(w, h, &traversable.free)
+        let radius = super::roadmap::metres_to_cells(OPENING_RADIUS_M, traversable.resolution_m);
+        let opened: Vec<bool> = open(w, h, &traversable.free, radius)
             .iter()
             .zip(&traversable.free)
             .map(|(o, f)| *o && *f)

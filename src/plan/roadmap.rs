@@ -53,10 +53,26 @@ pub struct Roadmap {
     skeleton: Vec<bool>,
 }
 
-/// How far (cells) a query looks for skeleton pixels to join start and goal to.
-const JOIN_RADIUS_CELLS: isize = 40;
+/// How far a query first looks for skeleton pixels to join start and goal
+/// to: 40 cells on the 5 cm maps this was tuned on.
+pub const JOIN_RADIUS_M: f64 = 2.0;
+/// How far the search widens (doubling from [`JOIN_RADIUS_M`]) when nothing
+/// visible is that near: an end in a wide hall can be metres from the
+/// skeleton, and a straight, clear hop to it beats grid A* along the walls.
+pub const JOIN_MAX_RADIUS_M: f64 = 8.0;
 /// How many of the nearest visible skeleton pixels a query tries.
 const JOIN_CANDIDATES: usize = 6;
+
+/// A length in metres as a whole number of cells of `resolution_m`, at
+/// least one, so thresholds mean the same on any grid.
+pub fn metres_to_cells(length_m: f64, resolution_m: f64) -> usize {
+    let cells = (length_m / resolution_m).round();
+    if cells.is_finite() && cells >= 1.0 {
+        cells as usize
+    } else {
+        1
+    }
+}
 
 fn step_len(a: Cell, b: Cell) -> f64 {
     if a.0 != b.0 && a.1 != b.1 {
@@ -261,11 +277,27 @@ impl Roadmap {
         });
     }
 
-    /// Skeleton cells near `c` that a straight, clear hop reaches, nearest first.
+    /// Skeleton cells near `c` that a straight, clear hop reaches, nearest
+    /// first: within [`JOIN_RADIUS_M`], else within twice that and so on up
+    /// to [`JOIN_MAX_RADIUS_M`].
     fn joins(&self, t: &Traversability, c: Cell) -> Vec<Cell> {
+        let max_cells = metres_to_cells(JOIN_MAX_RADIUS_M, t.resolution_m);
+        let mut radius = metres_to_cells(JOIN_RADIUS_M, t.resolution_m).min(max_cells);
+        loop {
+            let found = self.joins_within(t, c, radius);
+            if !found.is_empty() || radius >= max_cells {
+                return found;
+            }
+            radius = (radius * 2).min(max_cells);
+        }
+    }
+
+    /// [`Roadmap::joins`] in a square of `radius` cells about `c`.
+    fn joins_within(&self, t: &Traversability, c: Cell, radius: usize) -> Vec<Cell> {
+        let r = radius as isize;
         let mut found: Vec<(f64, Cell)> = Vec::new();
-        for dy in -JOIN_RADIUS_CELLS..=JOIN_RADIUS_CELLS {
-            for dx in -JOIN_RADIUS_CELLS..=JOIN_RADIUS_CELLS {
+        for dy in -r..=r {
+            for dx in -r..=r {
                 let (x, y) = (c.0 as isize + dx, c.1 as isize + dy);
                 if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
                     continue;
@@ -451,5 +483,48 @@ mod tests {
         assert_eq!(cells.last(), Some(&(12, 3)));
         assert!(len >= dist((3, 12), (12, 3)));
         assert!(cells.contains(&(10, 10)), "through the junction");
+    }
+
+    /// A straight skeleton along row 100 of a 200×200 grid of `res` m cells.
+    fn line(res: f64) -> (Roadmap, Traversability) {
+        let (w, h) = (200, 200);
+        let mut s = vec![false; w * h];
+        for x in 10..190 {
+            s[100 * w + x] = true;
+        }
+        let r = Roadmap::build(&s, w, h, &vec![3.0; w * h]);
+        (r, Traversability::all_free(w, h, res))
+    }
+
+    #[test]
+    fn joins_reach_as_far_in_metres_at_any_resolution() {
+        // 1.8 m from the skeleton: 60 cells at 3 cm, past the old 40-cell radius.
+        let (r, t) = line(0.03);
+        let (cells, _) = r.route(&t, (20, 40), (180, 160)).expect("joined at 3 cm");
+        assert!(cells.contains(&(100, 100)), "along the skeleton");
+        // The same 1.8 m at 5 cm is 36 cells.
+        let (r, t) = line(0.05);
+        assert!(r.route(&t, (20, 64), (180, 136)).is_some());
+        assert_eq!(metres_to_cells(JOIN_RADIUS_M, 0.05), 40, "as it was at 5 cm");
+    }
+
+    #[test]
+    fn joins_widen_up_to_the_max_radius() {
+        // 2.85 m away at 3 cm (95 cells): beyond the first radius, within the widened one.
+        let (r, t) = line(0.03);
+        assert!(r.route(&t, (20, 5), (180, 195)).is_some());
+        // Beyond the max radius nothing joins: at 1 m cells it is 8 cells,
+        // and the start is 95 away.
+        let (r, t) = line(1.0);
+        assert!(r.route(&t, (20, 5), (180, 195)).is_none());
+    }
+
+    #[test]
+    fn metres_to_cells_rounds_and_keeps_one() {
+        assert_eq!(metres_to_cells(2.0, 0.03), 67);
+        assert_eq!(metres_to_cells(0.05, 0.03), 2);
+        assert_eq!(metres_to_cells(0.01, 0.05), 1);
+        assert_eq!(metres_to_cells(1.0, 0.0), 1);
+        assert_eq!(metres_to_cells(f64::NAN, 0.05), 1);
     }
 }
