@@ -578,8 +578,8 @@ fn six_digit_scenarios_still_catch_wrong_lengths_and_paths_where_none_is_listed(
             .count();
         assert_eq!(wrong, 1, "only the changed line: {s}");
     }
-    // In a 6-digit file a bare `5` means 5.00000, not "5 give or take 0.5":
-    // 2 + 2√2 = 4.82843 is not it.
+    // In a 6-digit file a bare `3` means 3.00000, not "3 give or take 0.5":
+    // the diagonal across a 3×3 room, 2√2 = 2.82843, is not it.
     let open = "type octile\nheight 3\nwidth 3\nmap\n...\n...\n...\n";
     fs::write(dir.0.join("old.map"), open).unwrap();
     let scen = "version 1\n0\told.map\t3\t3\t0\t0\t2\t1\t2.41421\n\

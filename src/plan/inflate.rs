@@ -112,14 +112,19 @@ impl Traversability {
     }
 }
 
-/// The cell itself when free, else the nearest free cell within 10 cells
-/// (ring by ring): a robot may stand a little inside an inflated zone (a
-/// tight dock, a margin) and must still be planned from.
+/// How far [`nearest_free`] looks: 10 cells on the 5 cm maps it was set on.
+pub const NEAREST_FREE_RADIUS_M: f64 = 0.5;
+
+/// The cell itself when free, else the nearest free cell within
+/// [`NEAREST_FREE_RADIUS_M`] (ring by ring): a robot may stand a little
+/// inside an inflated zone (a tight dock, a margin) and must still be planned
+/// from.
 pub fn nearest_free(t: &Traversability, c: (usize, usize)) -> Option<(usize, usize)> {
     if t.is_free(c.0, c.1) {
         return Some(c);
     }
-    for r in 1..=10isize {
+    let rings = super::metres_to_cells(NEAREST_FREE_RADIUS_M, t.resolution_m) as isize;
+    for r in 1..=rings {
         for dy in -r..=r {
             for dx in -r..=r {
                 let (x, y) = (c.0 as isize + dx, c.1 as isize + dy);
@@ -130,4 +135,30 @@ pub fn nearest_free(t: &Traversability, c: (usize, usize)) -> Option<(usize, usi
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40×40 grid blocked but for column 39; the query is at column 27,
+    /// 12 cells from free.
+    fn walled(resolution_m: f64) -> Traversability {
+        let mut t = Traversability::all_free(40, 40, resolution_m);
+        for y in 0..40 {
+            for x in 0..39 {
+                t.block(x, y);
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn nearest_free_looks_as_far_in_metres_at_any_resolution() {
+        // 12 cells: 0.36 m at 3 cm, within reach; 0.6 m at 5 cm, beyond it.
+        assert_eq!(nearest_free(&walled(0.03), (27, 20)), Some((39, 8)));
+        assert_eq!(nearest_free(&walled(0.05), (27, 20)), None);
+        // 10 cells at 5 cm is 0.5 m: just within.
+        assert!(nearest_free(&walled(0.05), (29, 20)).is_some());
+    }
 }

@@ -22,7 +22,7 @@ mod spline;
 pub use brushfire::{brushfire, brushfire_workspace};
 pub use distance::distance_transform;
 pub use grid_astar::{GridPath, grid_astar};
-pub use inflate::{Footprint, Traversability, nearest_free};
+pub use inflate::{Footprint, NEAREST_FREE_RADIUS_M, Traversability, nearest_free};
 pub use obstacle_layer::{FloorRay, ObstacleLayer};
 pub use planner::{
     BuildTimes, CellPath, OPENING_RADIUS_M, PlanError, RoadmapPlanner, Route, Skeletonize,

@@ -96,23 +96,37 @@ pub fn printed_tolerance(text: &str, value: f64, file_significant: Option<usize>
 }
 
 /// Whether a file's length texts read as C++-stream style, a fixed count of
-/// significant digits with trailing zeros dropped, and if so how many: no
-/// fraction ends in `0`, and at least one line prints a fraction (so the
-/// count is seen). A file of fixed decimals (`%.8f`) keeps its zeros.
+/// significant digits with trailing zeros dropped, and if so how many. That
+/// style shows in two ways together: no fraction ends in `0`, and the texts
+/// do not all print one fraction length (some are shorter, `12.5`, or have
+/// none, `5`; a listed `0`, the no-path mark, does not count). A file of
+/// fixed decimals (`%.8f`) keeps its zeros and its fraction length, and a
+/// file whose fractions all have one length reads the same either way.
 fn file_significant_digits(texts: &[&str]) -> Option<usize> {
     let mut most = None;
+    let mut fraction_lengths = (usize::MAX, 0);
+    let mut bare_integer = false;
     for t in texts {
         let t = t.trim();
         let mantissa = t.split(['e', 'E']).next().unwrap_or(t);
-        if let Some((_, frac)) = mantissa.split_once('.') {
-            if frac.is_empty() || frac.ends_with('0') {
-                return None;
+        match mantissa.split_once('.') {
+            Some((_, frac)) => {
+                if frac.is_empty() || frac.ends_with('0') {
+                    return None;
+                }
+                let (_, s) = printed_digits(t)?;
+                most = Some(most.map_or(s, |m: usize| m.max(s)));
+                fraction_lengths = (
+                    fraction_lengths.0.min(frac.len()),
+                    fraction_lengths.1.max(frac.len()),
+                );
             }
-            let (_, s) = printed_digits(t)?;
-            most = Some(most.map_or(s, |m: usize| m.max(s)));
+            None => bare_integer |= mantissa.bytes().any(|b| b != b'0'),
         }
     }
-    most
+    (bare_integer || fraction_lengths.0 < fraction_lengths.1)
+        .then_some(most)
+        .flatten()
 }
 
 /// Parse a `.map` file's text. `file` only names it in errors.
@@ -440,5 +454,11 @@ mod tests {
         assert_eq!(file_significant_digits(&["1.41421356", "5.00000000"]), None);
         // Integers only: no fraction seen, each line on its own.
         assert_eq!(file_significant_digits(&["5", "7"]), None);
+        // Eight decimals where, by chance, none ends in 0: still fixed, so a
+        // short length is not held to 10 digits.
+        let fixed = ["1.41421356", "12.48528137", "0"];
+        assert_eq!(file_significant_digits(&fixed), None);
+        // Six digits across magnitudes, no bare integer: the lengths differ.
+        assert_eq!(file_significant_digits(&["1.41421", "12.4853"]), Some(6));
     }
 }
