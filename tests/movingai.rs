@@ -602,3 +602,92 @@ fn scen_command_passes_the_shipped_8_decimal_file() {
     // 8 decimals: the tolerance stays near 5e-9 plus the float slack.
     assert!(s["max_tolerance"].as_f64().unwrap() < 1e-6, "{s}");
 }
+
+// ---- the committed GPPC-style fixture (tests/fixtures/six_digits) -------
+
+const SIX_DIGITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/six_digits");
+
+/// The fixture's problem lines, split at tabs.
+fn fixture_lines() -> Vec<Vec<String>> {
+    let text = fs::read_to_string(Path::new(SIX_DIGITS).join("gppc_style.map.scen")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split('\t').map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn gppc_style_fixture_passes_with_its_no_path_lines() {
+    let lines = fixture_lines();
+    let listed_none = lines
+        .iter()
+        .filter(|f| f[8] == "0" && (&f[4], &f[5]) != (&f[6], &f[7]))
+        .count();
+    assert!(listed_none >= 8, "the fixture lists {listed_none} no-path lines");
+    let scen = Path::new(SIX_DIGITS).join("gppc_style.map.scen");
+    let r = common::rover(&["plan", "--scen", scen.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}\n{}", r.stdout, r.stderr));
+    let s = &v["summary"];
+    assert_eq!(r.code, 0, "{s}\n{}", r.stderr);
+    assert_eq!(s["count"], lines.len() as u64, "{s}");
+    assert_eq!(s["expected_no_path"], listed_none as u64, "{s}");
+    assert_eq!(s["no_path_confirmed"], listed_none as u64, "{s}");
+    assert_eq!(s["optimal_count"], (lines.len() - listed_none) as u64, "{s}");
+    // The listed 6 digits are coarser than the old fixed 1e-6 rule.
+    let coarse = v["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["error"].as_f64().is_some_and(|e| e > 1e-6))
+        .count();
+    assert!(coarse >= 10, "only {coarse} lengths lose digits: {s}");
+    // The bare `15` counts as 15.0000, and the 0 for start = goal is exact.
+    assert!(s["max_tolerance"].as_f64().unwrap() < 1e-4, "{s}");
+    let text = common::rover(&["plan", "--scen", scen.to_str().unwrap()]);
+    assert_eq!(text.code, 0, "{}", text.stderr);
+    let summary = format!("{listed_none} of {listed_none} listed as no path confirmed");
+    assert!(text.stdout.contains(&summary), "{}", text.stdout);
+}
+
+#[test]
+fn gppc_style_fixture_with_one_line_wrong_fails() {
+    let lines = fixture_lines();
+    let dir = TempDir::new("gppc-wrong");
+    fs::copy(
+        Path::new(SIX_DIGITS).join("gppc_style.map"),
+        dir.0.join("gppc_style.map"),
+    )
+    .unwrap();
+    let reachable = lines
+        .iter()
+        .position(|f| f[8].parse::<f64>().unwrap() >= 10.0)
+        .unwrap();
+    let listed: f64 = lines[reachable][8].parse().unwrap();
+    // One unit more in the 6th digit (beyond half a unit), 0 for a path
+    // that exists, and a length for a goal in the sealed pocket.
+    let pocket = lines
+        .iter()
+        .position(|f| f[8] == "0" && f[4] != f[6] && f[6].parse::<usize>().unwrap() >= 30)
+        .unwrap();
+    let cases = [
+        (reachable, format!("{:.4}", listed + 1e-4), "not_optimal"),
+        (reachable, "0".to_string(), "path_where_none_listed"),
+        (pocket, "9.41421".to_string(), "unreachable"),
+    ];
+    for (k, length, verdict) in cases {
+        let mut changed = lines.clone();
+        changed[k][8] = length;
+        let text: String = std::iter::once("version 1".to_string())
+            .chain(changed.iter().map(|f| f.join("\t")))
+            .map(|l| l + "\n")
+            .collect();
+        let scen = dir.0.join("gppc_style.map.scen");
+        fs::write(&scen, text).unwrap();
+        let r = common::rover(&["plan", "--scen", scen.to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        assert_eq!(r.code, 1, "{:?}: {}", changed[k], v["summary"]);
+        assert_eq!(v["problems"][k]["verdict"], verdict, "{:?}", changed[k]);
+        assert_eq!(v["summary"]["all_optimal"], false);
+    }
+}

@@ -85,6 +85,10 @@ pub fn printed_tolerance(text: &str, value: f64, file_significant: Option<usize>
     let Some((mut last, _)) = printed_digits(text) else {
         return slack;
     };
+    // Such a file prints anything but an exact 0 with digits (`1e-05`).
+    if file_significant.is_some() && value == 0.0 {
+        return slack;
+    }
     if let Some(s) = file_significant
         && value > 0.0
     {
@@ -450,6 +454,8 @@ mod tests {
         assert!(t > 5e-6 && t < 6e-6, "{t}");
         let t = printed_tolerance("123.457", 123.457, s);
         assert!(t > 5e-4 && t < 6e-4, "{t}");
+        // A listed 0 there is exactly 0 (start = goal), not 0 ± 0.5.
+        assert!(printed_tolerance("0", 0.0, s) < 1e-8);
         // A file that keeps trailing zeros is fixed-decimal.
         assert_eq!(file_significant_digits(&["1.41421356", "5.00000000"]), None);
         // Integers only: no fraction seen, each line on its own.
