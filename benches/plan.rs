@@ -46,7 +46,8 @@ fn bench(c: &mut Criterion) {
 
 /// The depot at `resolution_m`: build and query, and query alone.
 fn depot(c: &mut Criterion) {
-    let yaml = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ros_maps/nav2_depot/depot.yaml");
+    let yaml =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ros_maps/nav2_depot/depot.yaml");
     let shipped = Map::load(&yaml).expect("depot map");
     for (label, resolution_m) in [("5 cm", 0.05), ("3 cm", 0.03)] {
         let grid = shipped.grid.resampled(resolution_m).expect("resampled");
@@ -63,12 +64,14 @@ fn depot(c: &mut Criterion) {
         let cached = build();
         let path = cached.plan(a, b).expect("a path");
         assert_eq!(path.route, rover::plan::Route::Roadmap, "{label}");
-        c.bench_function(&format!("plan depot {label}: inflate + roadmap build + query"), |bch| {
-            bch.iter(|| black_box(build().plan(a, b).map(|p| p.length_cells)))
-        });
-        c.bench_function(&format!("plan depot {label}: query on a cached roadmap"), |bch| {
-            bch.iter(|| black_box(cached.plan(a, b).map(|p| p.length_cells)))
-        });
+        c.bench_function(
+            &format!("plan depot {label}: inflate + roadmap build + query"),
+            |bch| bch.iter(|| black_box(build().plan(a, b).map(|p| p.length_cells))),
+        );
+        c.bench_function(
+            &format!("plan depot {label}: query on a cached roadmap"),
+            |bch| bch.iter(|| black_box(cached.plan(a, b).map(|p| p.length_cells))),
+        );
     }
 }
 

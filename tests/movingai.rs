@@ -400,7 +400,11 @@ fn reference_distances(rows: &[Vec<bool>], start: (usize, usize)) -> Vec<Vec<Opt
                 if !rows[ny][nx] || (diagonal && (!rows[y][nx] || !rows[ny][x])) {
                     continue;
                 }
-                let step = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 };
+                let step = if diagonal {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
                 if d[ny][nx].is_none_or(|old| v + step < old) {
                     d[ny][nx] = Some(v + step);
                 }
@@ -531,7 +535,11 @@ fn six_digit_scenarios_with_no_path_problems_are_all_as_listed() {
         "{}",
         text.stdout
     );
-    assert!(text.stdout.contains("no path, as listed"), "{}", text.stdout);
+    assert!(
+        text.stdout.contains("no path, as listed"),
+        "{}",
+        text.stdout
+    );
 }
 
 #[test]
@@ -550,11 +558,7 @@ fn six_digit_scenarios_still_catch_wrong_lengths_and_paths_where_none_is_listed(
     let exact = truth[reachable - 1].1;
     let cases = [
         // Off by 2 units in the 6th significant digit: beyond half a unit.
-        (
-            reachable,
-            six_digits(exact * (1.0 + 2e-5)),
-            "not_optimal",
-        ),
+        (reachable, six_digits(exact * (1.0 + 2e-5)), "not_optimal"),
         // A reachable goal listed as no path.
         (reachable, "0".to_string(), "path_where_none_listed"),
         // An unreachable goal listed with a length.
@@ -623,7 +627,10 @@ fn gppc_style_fixture_passes_with_its_no_path_lines() {
         .iter()
         .filter(|f| f[8] == "0" && (&f[4], &f[5]) != (&f[6], &f[7]))
         .count();
-    assert!(listed_none >= 8, "the fixture lists {listed_none} no-path lines");
+    assert!(
+        listed_none >= 8,
+        "the fixture lists {listed_none} no-path lines"
+    );
     let scen = Path::new(SIX_DIGITS).join("gppc_style.map.scen");
     let r = common::rover(&["plan", "--scen", scen.to_str().unwrap(), "--json"]);
     let v: serde_json::Value = serde_json::from_str(&r.stdout)
@@ -633,7 +640,11 @@ fn gppc_style_fixture_passes_with_its_no_path_lines() {
     assert_eq!(s["count"], lines.len() as u64, "{s}");
     assert_eq!(s["expected_no_path"], listed_none as u64, "{s}");
     assert_eq!(s["no_path_confirmed"], listed_none as u64, "{s}");
-    assert_eq!(s["optimal_count"], (lines.len() - listed_none) as u64, "{s}");
+    assert_eq!(
+        s["optimal_count"],
+        (lines.len() - listed_none) as u64,
+        "{s}"
+    );
     // The listed 6 digits are coarser than the old fixed 1e-6 rule.
     let coarse = v["problems"]
         .as_array()

@@ -209,7 +209,10 @@ impl OccupancyGrid {
         let mut data = Vec::with_capacity(w.checked_mul(h)?);
         for cy in 0..h {
             let row = old(cy, self.height) * self.width;
-            data.extend(cols.iter().map(|&ox| self.data.get(row + ox).copied().unwrap_or(UNKNOWN)));
+            data.extend(
+                cols.iter()
+                    .map(|&ox| self.data.get(row + ox).copied().unwrap_or(UNKNOWN)),
+            );
         }
         Some(OccupancyGrid {
             width: w,
@@ -220,5 +223,33 @@ impl OccupancyGrid {
             origin_yaw_rad: self.origin_yaw_rad,
             data,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampled_keeps_extent_origin_and_cell_values() {
+        // 6 × 4 cells of 5 cm, one occupied cell at (2, 1) = [0.10, 0.15) ×
+        // [0.05, 0.10) m, origin moved off zero.
+        let mut g = OccupancyGrid::filled(6, 4, 0.05, FREE);
+        g.origin_x_m = -1.0;
+        g.data[4 + 2] = OCCUPIED;
+        let f = g.resampled(0.03).expect("3 cm");
+        // 0.30 m × 0.20 m: 10 × 6.67 → 7 rows of 3 cm.
+        assert_eq!((f.width, f.height, f.origin_x_m), (10, 7, -1.0));
+        let occupied: Vec<(usize, usize)> = (0..f.height)
+            .flat_map(|y| (0..f.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| f.data[y * f.width + x] == OCCUPIED)
+            .collect();
+        // New cells whose centres lie in the old cell: x centres 0.105,
+        // 0.135 m; y centres 0.075 m.
+        assert_eq!(occupied, vec![(3, 2), (4, 2)]);
+        assert!(g.resampled(0.0).is_none());
+        assert!(g.resampled(f64::NAN).is_none());
+        // Back to 5 cm from 5 cm: the same grid.
+        assert_eq!(g.resampled(0.05).as_ref(), Some(&g));
     }
 }

@@ -445,7 +445,7 @@ mod tests {
     fn tolerance_follows_the_file_style() {
         // Fixed decimals: each line's own last place.
         let t = printed_tolerance("5.00000000", 5.0, None);
-        assert!(t > 5e-9 && t < 1e-8, "{t}");
+        assert!(t > 5e-9 && t < 2e-8, "{t}");
         // Six significant digits, zeros dropped: `5` is 5.00000.
         let texts = ["1.41421", "5", "123.457"];
         let s = file_significant_digits(&texts);

@@ -505,7 +505,11 @@ mod tests {
         // The same 1.8 m at 5 cm is 36 cells.
         let (r, t) = line(0.05);
         assert!(r.route(&t, (20, 64), (180, 136)).is_some());
-        assert_eq!(metres_to_cells(JOIN_RADIUS_M, 0.05), 40, "as it was at 5 cm");
+        assert_eq!(
+            metres_to_cells(JOIN_RADIUS_M, 0.05),
+            40,
+            "as it was at 5 cm"
+        );
     }
 
     #[test]
