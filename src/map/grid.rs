@@ -236,7 +236,7 @@ mod tests {
         // [0.05, 0.10) m, origin moved off zero.
         let mut g = OccupancyGrid::filled(6, 4, 0.05, FREE);
         g.origin_x_m = -1.0;
-        g.data[4 + 2] = OCCUPIED;
+        g.data[6 + 2] = OCCUPIED;
         let f = g.resampled(0.03).expect("3 cm");
         // 0.30 m × 0.20 m: 10 × 6.67 → 7 rows of 3 cm.
         assert_eq!((f.width, f.height, f.origin_x_m), (10, 7, -1.0));
