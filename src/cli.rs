@@ -59,6 +59,13 @@ enum Command {
         #[arg(long, value_name = "PATH")]
         store: Option<PathBuf>,
     },
+    /// Starting files: a commented mission on a map bundle, or a map bundle from a floor plan.
+    New {
+        #[command(subcommand)]
+        command: NewCommand,
+    },
+    /// A language server for editors, over stdio (README: Editors).
+    Lsp,
     /// Rewrite missions in canonical form (comments are kept).
     Fmt {
         #[arg(required = true)]
@@ -526,6 +533,29 @@ enum VisionCommand {
 }
 
 #[derive(Subcommand)]
+enum NewCommand {
+    /// NAME.mis: the bundle's places, zones and sensors as comments, a sweep
+    /// and a `for each sensor` to edit.
+    Mission {
+        name: PathBuf,
+        /// The map bundle's .yaml.
+        #[arg(long)]
+        map: PathBuf,
+    },
+    /// NAME.yaml, NAME.pgm and an empty NAME.places.yaml from a floor-plan
+    /// image: pixels darker than half brightness are walls, the rest free.
+    Map {
+        name: PathBuf,
+        /// The floor plan (PNG or JPEG).
+        #[arg(long, value_name = "IMAGE")]
+        from: PathBuf,
+        /// The size of one pixel, e.g. 0.05m.
+        #[arg(long, value_parser = parse_length)]
+        resolution: f64,
+    },
+}
+
+#[derive(Subcommand)]
 enum MapCommand {
     /// Size, resolution, origin, cell fractions, places and sensors of a map bundle.
     Info {
@@ -611,6 +641,15 @@ pub fn main() -> ExitCode {
         Command::Report { run, html, store } => {
             crate::cmd::report::run(&run, html.as_deref(), store.as_deref())
         }
+        Command::New { command } => match command {
+            NewCommand::Mission { name, map } => crate::cmd::new::mission(&name, &map),
+            NewCommand::Map {
+                name,
+                from,
+                resolution,
+            } => crate::cmd::new::map(&name, &from, resolution),
+        },
+        Command::Lsp => crate::lsp::run_stdio(),
         Command::Fmt { missions, check } => crate::cmd::fmt::run(&missions, check),
         Command::Map {
             command: MapCommand::Info { map, json },

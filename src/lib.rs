@@ -17,6 +17,7 @@ pub mod exit;
 pub mod files;
 pub mod hw;
 pub mod localize;
+pub mod lsp;
 pub mod map;
 pub mod mission;
 pub mod modules;

@@ -117,6 +117,11 @@ impl Unit {
     }
 }
 
+/// Every unit, by its canonical spelling (for completion).
+pub fn all_units() -> impl Iterator<Item = Unit> {
+    UNITS.iter().map(|(_, u)| *u)
+}
+
 /// Format an SI value for people: lengths in m, durations in s/min/h.
 pub fn human_duration(seconds: f64) -> String {
     if seconds < 90.0 {

@@ -3,7 +3,7 @@
 
 use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::files::write_atomically;
-use crate::mission::{fmt, parser};
+use crate::mission::fmt;
 use std::path::PathBuf;
 
 pub fn run(paths: &[PathBuf], check_only: bool) -> Outcome {
@@ -16,15 +16,14 @@ pub fn run(paths: &[PathBuf], check_only: bool) -> Outcome {
                 continue;
             }
         };
-        let mission = match parser::parse(&source) {
-            Ok(m) => m,
+        let formatted = match fmt::format_source(&source) {
+            Ok(f) => f,
             Err(diags) => {
                 eprint_diags(&diags, Some(&source));
                 worst = worst.worst(Outcome::Invalid);
                 continue;
             }
         };
-        let formatted = fmt::format(&source, &mission);
         if formatted == source.text {
             continue;
         }

@@ -13,6 +13,7 @@ pub mod graph;
 pub mod lidar;
 pub mod map_info;
 pub mod modules;
+pub mod new;
 pub mod picture;
 pub mod plan;
 pub mod publish;

@@ -40,6 +40,13 @@ fn comments(text: &str) -> Vec<Comment> {
     out
 }
 
+/// Parse and format a mission's text: what `rover fmt` writes and the
+/// language server's formatting answers. `Err` holds the parse errors.
+pub fn format_source(source: &Source) -> Result<String, Vec<crate::diagnostic::Diagnostic>> {
+    let mission = super::parser::parse(source)?;
+    Ok(format(source, &mission))
+}
+
 pub fn format(source: &Source, mission: &Mission) -> String {
     let mut p = Printer {
         src: source,
