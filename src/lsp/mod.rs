@@ -19,6 +19,7 @@ use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::str::FromStr as _;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Diagnostics wait this long after the last change: about the gap between
@@ -30,19 +31,21 @@ pub const DEBOUNCE: Duration = Duration::from_millis(150);
 const MALFORMED: &str = "rover/malformedMessage";
 
 pub fn run_stdio() -> Outcome {
-    let (conn, reader) = stdio_connection();
+    let (conn, reader, writer) = stdio_connection();
     let clean = serve(&conn);
     drop(conn);
-    let _ = reader.join();
+    // The writer ends once the connection's sender is gone: all is written.
+    let _ = writer.join();
+    drop(reader); // it may still wait on stdin; the process ends it
     if clean { Outcome::Ok } else { Outcome::Invalid }
 }
 
 /// stdin/stdout as a [`Connection`]. Unlike `Connection::stdio`, a message
 /// that cannot be read is reported and skipped instead of ending the reader.
-fn stdio_connection() -> (Connection, std::thread::JoinHandle<()>) {
+fn stdio_connection() -> (Connection, JoinHandle<()>, JoinHandle<()>) {
     let (to_main, receiver) = crossbeam_channel::unbounded::<Message>();
     let (sender, to_stdout): (Sender<Message>, Receiver<Message>) = crossbeam_channel::unbounded();
-    std::thread::spawn(move || {
+    let writer = std::thread::spawn(move || {
         let mut out = std::io::stdout().lock();
         for m in to_stdout {
             if m.write(&mut out).is_err() {
@@ -67,7 +70,7 @@ fn stdio_connection() -> (Connection, std::thread::JoinHandle<()>) {
             }
         }
     });
-    (Connection { sender, receiver }, reader)
+    (Connection { sender, receiver }, reader, writer)
 }
 
 struct Server<'c> {
