@@ -476,3 +476,34 @@ fn malformed_json_rpc_over_stdio_is_logged_and_skipped() {
     );
     assert!(answered(3).is_some());
 }
+
+/// The TextMate grammar highlights every keyword of the pest grammar.
+#[test]
+fn textmate_grammar_knows_every_keyword() {
+    let pest = std::fs::read_to_string(root().join("grammar/mission.pest")).unwrap();
+    let tm: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("editors/rover.tmLanguage.json")).unwrap(),
+    )
+    .expect("the grammar is JSON");
+    let patterns = tm["repository"]["keyword"]["patterns"].as_array().unwrap();
+    let words: Vec<String> = patterns
+        .iter()
+        .flat_map(|p| {
+            let m = p["match"].as_str().unwrap();
+            let inner = m.split("\\b(").nth(1).unwrap().split(')').next().unwrap();
+            inner.split('|').map(str::to_string).collect::<Vec<_>>()
+        })
+        .collect();
+    let kw_block = pest
+        .split("keyword = _{")
+        .nth(1)
+        .unwrap()
+        .split('}')
+        .next()
+        .unwrap();
+    let keywords: Vec<&str> = kw_block.split('"').skip(1).step_by(2).collect();
+    assert!(keywords.len() > 40, "{keywords:?}");
+    for k in keywords {
+        assert!(words.iter().any(|w| w == k), "`{k}` is not highlighted");
+    }
+}
