@@ -289,7 +289,8 @@ fn diagnostics_completion_hover_definition_formatting() {
             .message
             .contains("does not parse")
     );
-    assert!(!c.diagnostics(&u).is_empty());
+    // (The clean text's diagnostics may come first: `rover fmt` above took a while.)
+    while c.diagnostics(&u).is_empty() {}
 
     // An unknown method: an error response, and the server goes on.
     let r = c.request("rover/frobnicate", json!({}));
