@@ -53,6 +53,12 @@ fn diagnostics_after_edit(c: &mut Criterion) {
     g.bench_function("diagnostics 500 lines, one error", |b| {
         b.iter(|| rover::lsp::analysis::diagnostics(&path, &edited))
     });
+    // The floor: the same bundle under a 3-line mission, i.e. loading the
+    // map and its places and readying them for the robot's footprint.
+    let tiny = "mission \"t\" {\n  map \"../maps/plant.yaml\"\n}\n";
+    g.bench_function("diagnostics 3 lines (bundle load)", |b| {
+        b.iter(|| rover::lsp::analysis::diagnostics(&path, tiny))
+    });
     g.finish();
 }
 
