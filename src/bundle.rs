@@ -28,6 +28,23 @@ pub struct Bundle {
     footprint_radius_m: f64,
 }
 
+/// A copy without the route planner, which the copy builds again when first
+/// asked for: the checker's bundle cache hands out copies.
+impl Clone for Bundle {
+    fn clone(&self) -> Bundle {
+        Bundle {
+            path: self.path.clone(),
+            map: self.map.clone(),
+            places: self.places.clone(),
+            traversable: self.traversable.clone(),
+            start: self.start.clone(),
+            reachable: self.reachable.clone(),
+            planner: std::sync::OnceLock::new(),
+            footprint_radius_m: self.footprint_radius_m,
+        }
+    }
+}
+
 /// Extra clearance the planner keeps from obstacles where there is room,
 /// for tracking and pose error. Not in the seed; rover's choice.
 pub const CLEARANCE_MARGIN_M: f64 = 0.1;

@@ -10,7 +10,7 @@ use crate::mission::ast::{self, Item, SettingKind};
 use crate::places::{Places, places_path};
 use crate::profile::RobotProfile;
 use crate::units::Dimension;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub(super) struct Settings {
     pub(super) speed_limit_mps: Option<f64>,
@@ -149,30 +149,76 @@ impl Checker<'_> {
                 "keep the map's image next to its yaml",
             );
         }
+        let ppath = places_path(&path);
+        let key = cache_key(
+            &path,
+            &ppath,
+            &meta_image(&path),
+            self.robot.footprint_radius_m,
+        );
+        let cached = BUNDLE_CACHE.with(|c| {
+            c.borrow()
+                .as_ref()
+                .filter(|(k, _)| Some(k) == key.as_ref())
+                .map(|(_, b)| b.clone())
+        });
+        let bundle = match cached {
+            Some(b) => b,
+            None => match self.load_bundle_files(text, path, &ppath) {
+                Some(b) => {
+                    if let Some(k) = key {
+                        BUNDLE_CACHE.with(|c| *c.borrow_mut() = Some((k, b.clone())));
+                    }
+                    b
+                }
+                None => return,
+            },
+        };
+        self.bundle_start(text, &ppath, &bundle);
+        self.bundle = Some(bundle);
+    }
+
+    /// Load the map and its places and ready them for the robot; `None`
+    /// once the errors are pushed.
+    fn load_bundle_files(
+        &mut self,
+        text: &ast::Text,
+        path: PathBuf,
+        ppath: &Path,
+    ) -> Option<Bundle> {
         let map = match Map::load(&path) {
             Ok(m) => m,
             Err(e) => {
                 self.diags.push(map_diagnostic(&e));
-                return self.error(
+                self.error(
                     text.span,
                     format!("map bundle `{}` cannot be loaded", text.value),
                     "see the error above",
                 );
+                return None;
             }
         };
-        let ppath = places_path(&path);
         let places = if ppath.is_file() {
-            match Places::load(&ppath) {
+            match Places::load(ppath) {
                 Ok(p) => p,
                 Err(d) => {
                     self.diags.push(d);
-                    return;
+                    return None;
                 }
             }
         } else {
             Places::default()
         };
-        let bundle = Bundle::new(path, map, places, self.robot.footprint_radius_m);
+        Some(Bundle::new(
+            path,
+            map,
+            places,
+            self.robot.footprint_radius_m,
+        ))
+    }
+
+    /// Is the bundle's start pose usable?
+    fn bundle_start(&mut self, text: &ast::Text, ppath: &Path, bundle: &Bundle) {
         match &bundle.start {
             Some((name, pose)) if !bundle.start_is_free() => self.error(
                 text.span,
@@ -193,8 +239,46 @@ impl Checker<'_> {
                 format!("add a `start` place to {}", ppath.display()),
             ),
         }
-        self.bundle = Some(bundle);
     }
+}
+
+/// The last bundle this thread loaded, for the language server, which
+/// checks the same mission on every pause in typing: loading and inflating
+/// the map is most of a check. Keyed by the files' paths, sizes and
+/// modification times and by the footprint, so an edit on disk reloads.
+type CacheKey = (Vec<(PathBuf, u64, Option<std::time::SystemTime>)>, u64);
+
+thread_local! {
+    static BUNDLE_CACHE: std::cell::RefCell<Option<(CacheKey, Bundle)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+fn cache_key(
+    yaml: &Path,
+    places: &Path,
+    image: &Option<PathBuf>,
+    radius_m: f64,
+) -> Option<CacheKey> {
+    let mut files = Vec::new();
+    for p in [Some(yaml), Some(places), image.as_deref()]
+        .into_iter()
+        .flatten()
+    {
+        let (len, mtime) = match std::fs::metadata(p) {
+            Ok(m) => (m.len(), Some(m.modified().ok()?)),
+            Err(_) => (0, None),
+        };
+        files.push((p.to_path_buf(), len, mtime));
+    }
+    // Without the image the map cannot load: nothing to cache.
+    image.as_ref()?;
+    Some((files, radius_m.to_bits()))
+}
+
+/// The image a map YAML names, if the YAML reads.
+fn meta_image(yaml: &Path) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(yaml).ok()?;
+    Some(crate::map::MapMeta::parse(&text).ok()?.image_path(yaml))
 }
 
 fn list_profiles(dir: &Path) -> Vec<String> {
