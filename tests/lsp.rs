@@ -379,6 +379,36 @@ fn typing_is_debounced_and_broken_maps_do_not_crash() {
 }
 
 #[test]
+fn a_places_file_changed_on_disk_is_read_again() {
+    let ws = workspace("lsp-places-edit");
+    let (mut c, _server) = Client::start(&ws);
+    let u = uri(&ws.join("missions/p.mis"));
+    let text = "mission \"p\" {\n  map \"../maps/plant.yaml\"\n  goto \"bench-1\"\n}\n";
+    c.open(&u, text);
+    let d = c.diagnostics(&u);
+    assert!(
+        d[0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("unknown place `bench-1`"),
+        "{d:?}"
+    );
+    let places = ws.join("maps/plant.places.yaml");
+    let yaml = std::fs::read_to_string(&places).unwrap();
+    let added = yaml.replacen(
+        "places:\n",
+        "places:\n  bench-1: { x_m: 5.0, y_m: 2.0, heading_deg: 0 }\n",
+        1,
+    );
+    std::fs::write(&places, added).unwrap();
+    c.notify(
+        "textDocument/didSave",
+        json!({ "textDocument": { "uri": u } }),
+    );
+    assert!(c.diagnostics(&u).is_empty(), "the new place is known");
+}
+
+#[test]
 fn documents_outside_the_workspace_are_refused_with_a_reason() {
     let ws = workspace("lsp-root");
     let other = workspace("lsp-elsewhere");
