@@ -222,6 +222,13 @@ enum Command {
         /// recorded and without, and give the recording's size.
         #[arg(long)]
         record: bool,
+        /// Simulate this world for every mission (one with no map bundle,
+        /// like `map room`'s survey, has no world of its own).
+        #[arg(long, value_name = "WORLD")]
+        sim: Option<PathBuf>,
+        /// The simulator's seed instead of the world file's.
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Plan a route on a map (skeleton roadmap + A* + cubic spline), or run
     /// a Moving AI benchmark scenario file with --scen.
@@ -732,11 +739,15 @@ pub fn main() -> ExitCode {
         Command::Bench {
             missions,
             record: false,
-        } => crate::cmd::bench::run(&missions),
+            sim,
+            seed,
+        } => crate::cmd::bench::run(&missions, sim.as_deref(), seed),
         Command::Bench {
             missions,
             record: true,
-        } => crate::cmd::bench::run_record(&missions),
+            sim,
+            seed,
+        } => crate::cmd::bench::run_record(&missions, sim.as_deref(), seed),
         Command::Plan {
             scen: Some(scen),
             json,

@@ -28,7 +28,8 @@ fn default_missions() -> Vec<PathBuf> {
 /// camera at all, and as `exec` runs it (frames rendered for the obstacle
 /// layer while the robot drives, and run through the detector while a
 /// step looks, each at its rate).
-pub fn run(missions: &[PathBuf]) -> Outcome {
+/// `world` and `seed` (`--sim`, `--seed`) override each mission's own.
+pub fn run(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>) -> Outcome {
     let defaults = default_missions();
     let missions = if missions.is_empty() {
         &defaults[..]
@@ -53,7 +54,8 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
         let mut cells = Vec::new();
         let mut sim_s = 0.0;
         for camera in [false, true] {
-            let (report, _) = match bench_once(&checked, &source, mission, &scratch, camera, false)
+            let sim = SimChoice { world, seed };
+            let (report, _) = match bench_once(&checked, &source, mission, &scratch, camera, false, sim)
             {
                 Ok(r) => r,
                 Err(o) => return o,
@@ -83,7 +85,7 @@ pub fn run(missions: &[PathBuf]) -> Outcome {
 /// `rover bench --record`: each mission as `exec` runs it (camera on),
 /// with `run.mcap` recorded and without, one after the other on the same
 /// seed: the wall time of each run and the recording's size.
-pub fn run_record(missions: &[PathBuf]) -> Outcome {
+pub fn run_record(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>) -> Outcome {
     let defaults = default_missions();
     let missions = if missions.is_empty() {
         &defaults[..]
@@ -105,7 +107,8 @@ pub fn run_record(missions: &[PathBuf]) -> Outcome {
         let mut sim_s = 0.0;
         let mut size_bytes = 0;
         for (i, record) in [false, true].into_iter().enumerate() {
-            let (report, dir) = match bench_once(&checked, &source, mission, &scratch, true, record)
+            let sim = SimChoice { world, seed };
+            let (report, dir) = match bench_once(&checked, &source, mission, &scratch, true, record, sim)
             {
                 Ok(r) => r,
                 Err(o) => return o,
@@ -145,6 +148,13 @@ fn checked_mission(mission: &Path) -> Result<(Source, Checked), Outcome> {
     }
 }
 
+/// The world and seed to simulate (`None`: the mission's own).
+#[derive(Clone, Copy)]
+struct SimChoice<'a> {
+    world: Option<&'a Path>,
+    seed: Option<u64>,
+}
+
 /// One run of `mission` as `exec` makes it, into a fresh run folder under
 /// `scratch`: its report and the folder.
 fn bench_once(
@@ -154,8 +164,10 @@ fn bench_once(
     scratch: &Path,
     camera: bool,
     record: bool,
+    choice: SimChoice,
 ) -> Result<(Report, PathBuf), Outcome> {
-    let (mut sim, truth_layout) = simulator(checked, mission, None, None, None, camera)?;
+    let (mut sim, truth_layout) =
+        simulator(checked, mission, choice.world, choice.seed, None, camera)?;
     let stem = mission
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

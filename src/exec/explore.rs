@@ -27,6 +27,22 @@ const REPLAN_EVERY_S: f64 = 3.0;
 const STUCK_AFTER_S: f64 = 15.0;
 /// Exploration gives up after this much robot time. Not in the seed.
 const MAX_EXPLORE_S: f64 = 1800.0;
+/// Exploring keeps the robot's centre this much farther from walls than
+/// its footprint radius: the map it plans on is the one SLAM is building,
+/// a few centimetres off, and a path grazing a wall by 1 cm became a bump.
+/// Not in the seed.
+const CLEARANCE_M: f64 = 0.1;
+/// Coastal frontiers ([`ExploreParams::coast_m`]): goals within this of a
+/// wall cost their path; each metre farther out costs this many metres
+/// more. Not in the seed: rover's choice, below the lidar's 3.5 m.
+const COAST_M: f64 = 2.0;
+const COAST_WEIGHT: f64 = 2.0;
+/// A bumper contact marks the map it plans on occupied this far ahead of
+/// the robot's centre (its front), over this radius: what bumped is below
+/// the lidar or was not where the map says, and the same place should not
+/// be bumped twice.
+const BUMP_AHEAD_M: f64 = 0.22;
+const BUMP_MARK_RADIUS_M: f64 = 0.08;
 /// Turn on the spot at each goal, to see behind (the lidar covers 240°).
 const LOOK_ROUND_RAD: f64 = std::f64::consts::TAU;
 type Ctx<'a> = ExecContext<'a>;
@@ -42,6 +58,9 @@ pub struct MappedRoom {
     pub loop_closures: usize,
     pub goals_reached: usize,
     pub exploration_s: f64,
+    /// How far the robot drove while exploring (wheel odometry), metres.
+    #[serde(default)]
+    pub distance_m: f64,
     /// Against the simulator's true layout; absent on hardware.
     pub agreement: Option<crate::map::compare::Agreement>,
 }
@@ -60,7 +79,11 @@ pub struct MapRoom {
     /// The mapper's map, as of the last goal choice or replan.
     map: Option<OccupancyGrid>,
     excluded: Vec<(f64, f64)>,
+    /// Where the bumper pressed, map frame: marked occupied in `map`.
+    bumps_m: Vec<(f64, f64)>,
     goals_reached: usize,
+    /// Wheel-odometry path length since `map room` began.
+    distance_m: f64,
     /// Where and when the bumper last pressed, and how many bumps in a row
     /// came there.
     last_bump: Option<(f64, f64, f64)>,
@@ -108,7 +131,9 @@ impl MapRoom {
             truth_origin: None,
             map: None,
             excluded: Vec::new(),
+            bumps_m: Vec::new(),
             goals_reached: 0,
+            distance_m: 0.0,
             last_bump: None,
             wedged_bumps: 0,
             started_s: 0.0,
@@ -120,6 +145,7 @@ impl MapRoom {
     fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
         ctx.stop();
         ctx.nav.mapping = false;
+        ctx.nav.floor.paused = false;
         self.mapper = None;
         self.reason = Some(reason);
         Status::Failure
@@ -134,16 +160,19 @@ impl MapRoom {
             return;
         };
         let moved = relative(self.last_set, ctx.pose());
+        self.distance_m += moved.x_m.hypot(moved.y_m);
         self.raw_odom = compose(self.raw_odom, moved);
         let pose = mapper.add_scan(self.raw_odom, &scan);
         ctx.nav.set_pose(pose);
         self.last_set = ctx.pose();
     }
 
-    /// The live map, also recorded as it grows (`/map`).
+    /// The live map with the bumper contacts marked, also recorded as it
+    /// grows (`/map`).
     fn rebuild(&mut self, ctx: &mut Ctx) {
         if let Some(mapper) = self.mapper.as_mut() {
-            let map = mapper.live_map();
+            let mut map = mapper.live_map();
+            mark_bumps(&mut map, &self.bumps_m);
             ctx.record.mcap.map(ctx.link.now_s(), &map);
             self.map = Some(map);
         }
@@ -175,7 +204,7 @@ impl MapRoom {
         let Some(grid) = self.map.as_ref() else {
             return false;
         };
-        let t = explorable(grid, ctx.settings.profile.footprint_radius_m);
+        let t = explorable(grid, ctx.settings.profile.footprint_radius_m + tune("CLEARANCE_M", CLEARANCE_M));
         let clear = rest.iter().all(|&(x, y)| {
             grid.world_to_cell(x, y)
                 .is_some_and(|(cx, cy)| t.is_free(cx, cy) || !grid.is_occupied(cx, cy))
@@ -202,7 +231,7 @@ impl MapRoom {
             return Status::Running; // no scan yet
         };
         let pose = ctx.pose();
-        let radius = ctx.settings.profile.footprint_radius_m;
+        let radius = ctx.settings.profile.footprint_radius_m + tune("CLEARANCE_M", CLEARANCE_M);
         let t = explorable(grid, radius);
         let Some(from) = grid
             .world_to_cell(pose.x_m, pose.y_m)
@@ -222,6 +251,8 @@ impl MapRoom {
             // Half a metre of frontier: smaller ones are gaps between
             // beams and scan noise, which a 10 m room has hundreds of.
             min_frontier_cells: 10,
+            coast_m: tune("COAST_M", COAST_M),
+            coast_weight: tune("COAST_WEIGHT", COAST_WEIGHT),
             ..ExploreParams::new(radius)
         };
         let frontiers = reachable_frontiers(grid, from, &params);
@@ -289,6 +320,10 @@ impl MapRoom {
                 (x - pose.x_m).hypot(y - pose.y_m) < WEDGED_WITHIN_M && now - t < WEDGED_WITHIN_S
             });
             self.last_bump = Some((pose.x_m, pose.y_m, now));
+            self.bumps_m.push((
+                pose.x_m + BUMP_AHEAD_M * pose.theta_rad.cos(),
+                pose.y_m + BUMP_AHEAD_M * pose.theta_rad.sin(),
+            ));
             self.wedged_bumps = if wedged { self.wedged_bumps + 1 } else { 0 };
             // Wedged: alternate forward arcs (left, then right) with backing.
             let arc = match self.wedged_bumps % 4 {
@@ -399,6 +434,7 @@ impl MapRoom {
         let grid = built.grid;
         ctx.nav.set_pose(built.pose);
         ctx.nav.mapping = false;
+        ctx.nav.floor.paused = false;
         let agreement = match (&ctx.nav.truth_layout, self.truth_origin) {
             (Some(truth), Some(origin)) => {
                 let region = (
@@ -438,6 +474,7 @@ impl MapRoom {
             loop_closures: built.loop_closures,
             goals_reached: self.goals_reached,
             exploration_s: t - self.started_s,
+            distance_m: self.distance_m,
             agreement,
         };
         let scored = agreement.map_or(String::new(), |a| {
@@ -449,11 +486,12 @@ impl MapRoom {
             )
         });
         ctx.record.logs.push(format!(
-            "[{t:.1} s] map room: {:.1} m x {:.1} m mapped from {} scans in {:.0} s, {} loop closures{}{scored}",
+            "[{t:.1} s] map room: {:.1} m x {:.1} m mapped from {} scans in {:.0} s over {:.1} m, {} loop closures{}{scored}",
             room.width_m,
             room.height_m,
             room.scans,
             room.exploration_s,
+            room.distance_m,
             room.loop_closures,
             room.saved_to
                 .as_ref()
@@ -478,6 +516,27 @@ impl MapRoom {
     }
 }
 
+/// Cells within [`BUMP_MARK_RADIUS_M`] of each contact become occupied.
+fn mark_bumps(grid: &mut OccupancyGrid, bumps_m: &[(f64, f64)]) {
+    let r_cells = (BUMP_MARK_RADIUS_M / grid.resolution_m).ceil() as isize;
+    for &(x, y) in bumps_m {
+        let Some((cx, cy)) = grid.world_to_cell(x, y) else {
+            continue;
+        };
+        for dy in -r_cells..=r_cells {
+            for dx in -r_cells..=r_cells {
+                let (nx, ny) = (cx as isize + dx, cy as isize + dy);
+                if dx * dx + dy * dy <= r_cells * r_cells && nx >= 0 && ny >= 0 {
+                    let (nx, ny) = (nx as usize, ny as usize);
+                    if nx < grid.width && ny < grid.height {
+                        grid.set(nx, ny, crate::map::OCCUPIED);
+                    }
+                }
+            }
+        }
+    }
+}
+
 impl<'a> Action<Ctx<'a>> for MapRoom {
     fn on_start(&mut self, ctx: &mut Ctx<'a>) -> Status {
         self.reason = None;
@@ -496,13 +555,16 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         }));
         self.map = None;
         self.excluded.clear();
+        self.bumps_m.clear();
         self.goals_reached = 0;
+        self.distance_m = 0.0;
         self.started_s = ctx.link.robot.now_s();
         self.state = State::LookRound {
             turned_rad: 0.0,
             last_heading_rad: 0.0,
         };
         ctx.nav.mapping = true;
+        ctx.nav.floor.paused = true;
         ctx.nav.latest_scan = None;
         Status::Running
     }
@@ -514,6 +576,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
     fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
         ctx.stop();
         ctx.nav.mapping = false;
+        ctx.nav.floor.paused = false;
         self.mapper = None;
         self.state = State::Choose;
     }
@@ -525,4 +588,12 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
     fn failure_reason(&self) -> Option<String> {
         self.reason.clone()
     }
+}
+
+// TUNE-TEMP
+pub(crate) fn tune(name: &str, default: f64) -> f64 {
+    std::env::var(format!("ROVER_TUNE_{name}"))
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }

@@ -37,6 +37,10 @@ pub struct FloorCamera {
     settings: FloorSettings,
     period_s: f64,
     next_frame_s: f64,
+    /// Set by `map room`: its SLAM map, not the obstacle layer, is what it
+    /// plans on, and the layer is replaced when the room is mapped, so the
+    /// frames would be rendered for nothing (a quarter of its wall time).
+    pub paused: bool,
     pub stats: FloorCameraStats,
 }
 
@@ -47,6 +51,7 @@ impl FloorCamera {
             settings: FloorSettings::from_profile(profile),
             period_s: 1.0 / profile.camera.obstacle_rate_hz,
             next_frame_s: 0.0,
+            paused: false,
             stats: FloorCameraStats::default(),
         }
     }
@@ -72,7 +77,7 @@ impl FloorCamera {
         } else {
             0.0
         };
-        if !driving || now_s + early_s + 1e-9 < self.next_frame_s {
+        if self.paused || !driving || now_s + early_s + 1e-9 < self.next_frame_s {
             return false;
         }
         self.next_frame_s = now_s + self.period_s;

@@ -20,6 +20,12 @@ const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
 const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
+/// After a loop closure the live map is recast from every scan at most
+/// once in this many scans (10 a second); in between, new scans go into
+/// the map as it stood. Exploring needs the map near the robot, and each
+/// recast casts every scan so far: recasting after each of the ~70 closures
+/// of a survey took half its wall time (`perf`, seed room, seed 71).
+const EXPLORE_RECAST_EVERY_SCANS: usize = 150;
 
 /// What a mapper is started with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +72,8 @@ struct IcpGraph {
     /// a loop closure moves the poses.
     live: Option<LogOddsGrid>,
     recast: bool,
+    /// `stats.scans` at the last full recast.
+    recast_at_scan: usize,
 }
 
 impl IcpGraph {
@@ -87,21 +95,34 @@ impl IcpGraph {
             // it. Keep the odometry instead. Over 5 seeds in the plant and
             // the seed room, 0.02 took the mean max pose error from 1.8 m
             // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
-            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
+            min_pose_constraint: crate::exec::explore::tune("MPC", EXPLORE_MIN_POSE_CONSTRAINT), // TUNE-TEMP
             // A beam with no return says the room is open that far: in a
             // 10 m room the 3.5 m lidar sees no wall from the middle, and
             // without this the middle stays unknown until driven through.
             preprocess: PreprocessOptions {
                 clear_no_return_m: start.clear_no_return_m,
+                max_range_m: crate::exec::explore::tune("RANGE", 3.5), // TUNE-TEMP
                 ..PreprocessOptions::default()
             },
             ..MapperOptions::default()
         };
+        let mut opts = opts; // TUNE-TEMP
+        if crate::exec::explore::tune("LC", 1.0) == 0.0 {
+            opts.loop_closure = None;
+        }
+        if let Some(lc) = opts.loop_closure.as_mut() {
+            lc.min_inlier_fraction = crate::exec::explore::tune("LC_INLIER", lc.min_inlier_fraction);
+            lc.min_travel_m = crate::exec::explore::tune("LC_TRAVEL", lc.min_travel_m);
+            lc.cooldown_keyframes = crate::exec::explore::tune("LC_COOL", lc.cooldown_keyframes as f64) as usize;
+        }
+        opts.submap_nearby_m = crate::exec::explore::tune("NEARBY", opts.submap_nearby_m);
+        opts.min_inlier_fraction = crate::exec::explore::tune("INLIER", opts.min_inlier_fraction);
         IcpGraph {
             mapper: IcpGraphMapper::new(opts),
             start,
             live: None,
             recast: false,
+            recast_at_scan: 0,
         }
     }
 }
@@ -109,22 +130,24 @@ impl IcpGraph {
 impl Mapper for IcpGraph {
     fn add_scan(&mut self, odom: Pose2, scan: &LaserScan) -> Pose2 {
         let report = self.mapper.add_scan(Some(odom), scan);
-        if report.closures_accepted > 0 {
-            self.recast = true;
-        } else if let Some(live) = self.live.as_mut() {
+        self.recast |= report.closures_accepted > 0;
+        if let Some(live) = self.live.as_mut() {
             self.mapper.cast_last(live);
         }
         self.mapper.pose()
     }
 
     fn live_map(&mut self) -> OccupancyGrid {
-        if self.recast || self.live.is_none() {
+        let scans = self.mapper.stats.scans;
+        let due = self.recast && scans >= self.recast_at_scan + crate::exec::explore::tune("RECAST", EXPLORE_RECAST_EVERY_SCANS as f64) as usize;
+        if due || self.live.is_none() {
             let (w, h) = (self.start.max_width_m, self.start.max_height_m);
             let mut live =
                 LogOddsGrid::covering([-w, -h], [w, h], &self.mapper.options().occupancy);
             self.mapper.cast_all(&mut live);
             self.live = Some(live);
             self.recast = false;
+            self.recast_at_scan = scans;
         }
         self.live
             .as_ref()

@@ -25,6 +25,14 @@ pub struct ExploreParams {
     /// narrow to see through).
     pub exclude_m: Vec<(f64, f64)>,
     pub exclude_radius_m: f64,
+    /// Coastal exploration: a goal farther than `coast_m` from any
+    /// occupied cell costs `coast_weight` metres of path per metre beyond.
+    /// A lidar whose reliable range is short of the room's half-width sees
+    /// no wall from the middle, and a scan matcher with no wall slides;
+    /// goals by the walls keep it pinned. `coast_weight` 0 turns it off
+    /// (nearest frontier first, Yamauchi's rule).
+    pub coast_m: f64,
+    pub coast_weight: f64,
 }
 
 impl ExploreParams {
@@ -35,6 +43,8 @@ impl ExploreParams {
             bounds_m: None,
             exclude_m: Vec::new(),
             exclude_radius_m: 0.5,
+            coast_m: f64::INFINITY,
+            coast_weight: 0.0,
         }
     }
 }
@@ -50,13 +60,28 @@ pub struct Frontier {
     pub goal_m: (f64, f64),
     /// Shortest 8-connected path length from the robot to `goal`.
     pub distance_m: f64,
+    /// `distance_m` plus the coastal penalty: what frontiers are ranked by.
+    pub cost_m: f64,
 }
 
 /// Where the robot's centre may go while exploring: known free cells more
 /// than the footprint radius from any occupied cell.
 pub fn explorable(grid: &OccupancyGrid, footprint_radius_m: f64) -> Traversability {
+    let to_occupied = to_occupied_cells(grid);
+    explorable_from(grid, &to_occupied, footprint_radius_m)
+}
+
+/// Each cell's Euclidean distance to the nearest occupied cell, in cells.
+fn to_occupied_cells(grid: &OccupancyGrid) -> Vec<f64> {
+    super::distance_transform(grid.width, grid.height, |x, y| grid.is_occupied(x, y))
+}
+
+fn explorable_from(
+    grid: &OccupancyGrid,
+    to_occupied: &[f64],
+    footprint_radius_m: f64,
+) -> Traversability {
     let (w, h) = (grid.width, grid.height);
-    let to_occupied = super::distance_transform(w, h, |x, y| grid.is_occupied(x, y));
     let r_cells = footprint_radius_m / grid.resolution_m;
     Traversability {
         width: w,
@@ -146,14 +171,21 @@ pub fn path_distances(t: &Traversability, start: (usize, usize)) -> Vec<f64> {
     dist
 }
 
-/// The frontiers the robot can drive to look at, nearest first.
+/// The frontiers the robot can drive to look at, cheapest first (nearest
+/// first with no coastal penalty).
 pub fn reachable_frontiers(
     grid: &OccupancyGrid,
     robot_cell: (usize, usize),
     params: &ExploreParams,
 ) -> Vec<Frontier> {
-    let t = explorable(grid, params.footprint_radius_m);
+    let to_occupied = to_occupied_cells(grid);
+    let t = explorable_from(grid, &to_occupied, params.footprint_radius_m);
     let dist = path_distances(&t, robot_cell);
+    let res = grid.resolution_m;
+    let cost = |i: usize, d_cells: f64| {
+        let off_coast_m = (to_occupied[i] * res - params.coast_m).max(0.0);
+        d_cells * res + params.coast_weight * off_coast_m
+    };
     let (w, h) = (grid.width, grid.height);
     let reach = (params.footprint_radius_m / grid.resolution_m).ceil() as isize + 1;
     let inside = |x: f64, y: f64| {
@@ -179,7 +211,7 @@ pub fn reachable_frontiers(
         if cells.len() < params.min_frontier_cells {
             continue;
         }
-        let mut best: Option<(f64, (usize, usize))> = None;
+        let mut best: Option<(f64, f64, (usize, usize))> = None;
         for &(fx, fy) in &cells {
             for dy in -reach..=reach {
                 for dx in -reach..=reach {
@@ -192,16 +224,20 @@ pub fn reachable_frontiers(
                     }
                     let (x, y) = (x as usize, y as usize);
                     let d = dist[y * w + x];
-                    if d.is_finite() && best.is_none_or(|(b, _)| d < b) {
+                    if !d.is_finite() {
+                        continue;
+                    }
+                    let c = cost(y * w + x, d);
+                    if best.is_none_or(|(b, _, _)| c < b) {
                         let (gx, gy) = grid.cell_to_world(x, y);
                         if !excluded(gx, gy) {
-                            best = Some((d, (x, y)));
+                            best = Some((c, d, (x, y)));
                         }
                     }
                 }
             }
         }
-        let Some((d, goal)) = best else { continue };
+        let Some((c, d, goal)) = best else { continue };
         let n = cells.len() as f64;
         let (sx, sy) = cells.iter().fold((0.0, 0.0), |(ax, ay), &(x, y)| {
             let (wx, wy) = grid.cell_to_world(x, y);
@@ -211,11 +247,12 @@ pub fn reachable_frontiers(
             centroid_m: (sx / n, sy / n),
             goal,
             goal_m: grid.cell_to_world(goal.0, goal.1),
-            distance_m: d * grid.resolution_m,
+            distance_m: d * res,
+            cost_m: c,
             cells,
         });
     }
-    out.sort_by(|a, b| a.distance_m.total_cmp(&b.distance_m));
+    out.sort_by(|a, b| a.cost_m.total_cmp(&b.cost_m));
     out
 }
 
@@ -271,5 +308,46 @@ mod tests {
             }
         }
         assert!(frontier_clusters(&g).is_empty());
+    }
+
+    /// A 5 m × 5 m square of known floor, walled on its south and west
+    /// sides, in unknown space: one L-shaped frontier along its north and
+    /// east edges.
+    fn open_floor() -> OccupancyGrid {
+        let mut g = OccupancyGrid::filled(160, 160, 0.05, UNKNOWN);
+        for y in 0..100 {
+            for x in 0..100 {
+                g.set(x, y, if y == 0 || x == 0 { OCCUPIED } else { FREE });
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn coastal_ranking_prefers_the_frontier_by_a_wall() {
+        let g = open_floor();
+        // The robot in the open, nearer the north-east corner of the
+        // known square than either wall-side end of the frontier.
+        let robot = (85, 85);
+        let nearest = reachable_frontiers(&g, robot, &ExploreParams::new(0.2));
+        assert!(!nearest.is_empty());
+        let to_wall = |f: &Frontier| f.goal.0.min(f.goal.1) as f64 * 0.05;
+        let coastal = ExploreParams {
+            coast_m: 1.0,
+            coast_weight: 3.0,
+            ..ExploreParams::new(0.2)
+        };
+        let ranked = reachable_frontiers(&g, robot, &coastal);
+        assert!(
+            to_wall(&nearest[0]) > 3.0,
+            "the nearest goal is in the open: {:?}",
+            nearest[0].goal
+        );
+        assert!(
+            to_wall(&ranked[0]) <= 1.0 + 0.05,
+            "the coastal goal keeps a wall within 1 m: {:?}",
+            ranked[0].goal
+        );
+        assert!(ranked[0].cost_m >= ranked[0].distance_m);
     }
 }
