@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# `map room` figures, one line a run: missions/survey.mis in each world for
+# each seed, as `rover exec --sim` runs it. The binary is $ROVER (default
+# this checkout's release build), so main's can run beside it:
+#   ROVER=/work/main/target/release/rover scripts/map_room_table.sh 1 2 3
+# Worlds: $WORLDS (default the plant and the seed room).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+rover="${ROVER:-target/release/rover}"
+worlds="${WORLDS:-maps/plant.world.yaml maps/seed-room.world.yaml}"
+seeds=("$@")
+[ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)
+printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s\n' \
+  seed world finished "map s" "dist m" bumps "pose err" "agree %" "x real"
+for world in $worlds; do
+  name=$(basename "$world" .world.yaml)
+  for seed in "${seeds[@]}"; do
+    out=$("$rover" exec missions/survey.mis --sim "$world" --seed "$seed" 2>&1)
+    verdict=$(sed -nE 's/^mission "[^"]*" ([A-Za-z]+) after.*/\1/p' <<<"$out" | head -1)
+    xrt=$(sed -nE 's/^mission .* s wall, ([0-9.]+)x\).*/\1/p' <<<"$out" | head -1)
+    bumps=$(sed -nE 's/.*collisions ([0-9]+).*/\1/p' <<<"$out" | head -1)
+    perr=$(sed -nE 's/.*max pose error ([0-9.]+) m.*/\1/p' <<<"$out" | head -1)
+    maps=$(sed -nE 's/.*map room: .* scans in ([0-9.]+) s.*/\1/p' <<<"$out" | head -1)
+    dist=$(sed -nE 's/.*map room: .* s over ([0-9.]+) m,.*/\1/p' <<<"$out" | head -1)
+    agree=$(sed -nE 's/.*: ([0-9.]+) % of cells agree.*/\1/p' <<<"$out" | head -1)
+    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s\n' "$seed" "$name" \
+      "${verdict:-?}" "${maps:--}" "${dist:--}" "${bumps:--}" "${perr:--}" \
+      "${agree:--}" "${xrt:--}"
+  done
+done
