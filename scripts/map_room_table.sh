@@ -10,8 +10,8 @@ rover="${ROVER:-target/release/rover}"
 worlds="${WORLDS:-maps/plant.world.yaml maps/seed-room.world.yaml}"
 seeds=("$@")
 [ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)
-printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s\n' \
-  seed world finished "map s" "dist m" bumps "pose err" "agree %" "x real"
+printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s %7s\n' \
+  seed world finished "map s" "dist m" bumps "pose err" "agree %" "seen %" "x real"
 for world in $worlds; do
   name=$(basename "$world" .world.yaml)
   for seed in "${seeds[@]}"; do
@@ -23,8 +23,10 @@ for world in $worlds; do
     maps=$(sed -nE 's/.*map room: .* scans in ([0-9.]+) s.*/\1/p' <<<"$out" | head -1)
     dist=$(sed -nE 's/.*map room: .* s over ([0-9.]+) m,.*/\1/p' <<<"$out" | head -1)
     agree=$(sed -nE 's/.*: ([0-9.]+) % of cells agree.*/\1/p' <<<"$out" | head -1)
-    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s\n' "$seed" "$name" \
+    # Of the cells a lidar can see (no wall interiors); absent on main.
+    seen=$(sed -nE 's/.*\(([0-9.]+) % of those a lidar can see\).*/\1/p' <<<"$out" | head -1)
+    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s %7s\n' "$seed" "$name" \
       "${verdict:-?}" "${maps:--}" "${dist:--}" "${bumps:--}" "${perr:--}" \
-      "${agree:--}" "${xrt:--}"
+      "${agree:--}" "${seen:--}" "${xrt:--}"
   done
 done

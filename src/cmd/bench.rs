@@ -55,11 +55,11 @@ pub fn run(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>) -> Out
         let mut sim_s = 0.0;
         for camera in [false, true] {
             let sim = SimChoice { world, seed };
-            let (report, _) = match bench_once(&checked, &source, mission, &scratch, camera, false, sim)
-            {
-                Ok(r) => r,
-                Err(o) => return o,
-            };
+            let (report, _) =
+                match bench_once(&checked, &source, mission, &scratch, camera, false, sim) {
+                    Ok(r) => r,
+                    Err(o) => return o,
+                };
             if report.outcome != RunOutcome::Succeeded {
                 worst = Outcome::Invalid;
             }
@@ -108,11 +108,11 @@ pub fn run_record(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>)
         let mut size_bytes = 0;
         for (i, record) in [false, true].into_iter().enumerate() {
             let sim = SimChoice { world, seed };
-            let (report, dir) = match bench_once(&checked, &source, mission, &scratch, true, record, sim)
-            {
-                Ok(r) => r,
-                Err(o) => return o,
-            };
+            let (report, dir) =
+                match bench_once(&checked, &source, mission, &scratch, true, record, sim) {
+                    Ok(r) => r,
+                    Err(o) => return o,
+                };
             if report.outcome != RunOutcome::Succeeded {
                 worst = Outcome::Invalid;
             }

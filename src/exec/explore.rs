@@ -204,7 +204,7 @@ impl MapRoom {
         let Some(grid) = self.map.as_ref() else {
             return false;
         };
-        let t = explorable(grid, ctx.settings.profile.footprint_radius_m + tune("CLEARANCE_M", CLEARANCE_M));
+        let t = explorable(grid, ctx.settings.profile.footprint_radius_m + CLEARANCE_M);
         let clear = rest.iter().all(|&(x, y)| {
             grid.world_to_cell(x, y)
                 .is_some_and(|(cx, cy)| t.is_free(cx, cy) || !grid.is_occupied(cx, cy))
@@ -231,7 +231,7 @@ impl MapRoom {
             return Status::Running; // no scan yet
         };
         let pose = ctx.pose();
-        let radius = ctx.settings.profile.footprint_radius_m + tune("CLEARANCE_M", CLEARANCE_M);
+        let radius = ctx.settings.profile.footprint_radius_m + CLEARANCE_M;
         let t = explorable(grid, radius);
         let Some(from) = grid
             .world_to_cell(pose.x_m, pose.y_m)
@@ -251,8 +251,8 @@ impl MapRoom {
             // Half a metre of frontier: smaller ones are gaps between
             // beams and scan noise, which a 10 m room has hundreds of.
             min_frontier_cells: 10,
-            coast_m: tune("COAST_M", COAST_M),
-            coast_weight: tune("COAST_WEIGHT", COAST_WEIGHT),
+            coast_m: COAST_M,
+            coast_weight: COAST_WEIGHT,
             ..ExploreParams::new(radius)
         };
         let frontiers = reachable_frontiers(grid, from, &params);
@@ -479,8 +479,9 @@ impl MapRoom {
         };
         let scored = agreement.map_or(String::new(), |a| {
             format!(
-                "; against the true layout: {:.1} % of cells agree, free-space IoU {:.3}, {:.1} % of walls found",
+                "; against the true layout: {:.1} % of cells agree ({:.1} % of those a lidar can see), free-space IoU {:.3}, {:.1} % of walls found",
                 100.0 * a.agreement,
+                100.0 * a.visible_agreement,
                 a.free_iou,
                 100.0 * a.walls_found
             )
@@ -590,10 +591,25 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
     }
 }
 
-// TUNE-TEMP
-pub(crate) fn tune(name: &str, default: f64) -> f64 {
-    std::env::var(format!("ROVER_TUNE_{name}"))
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::FREE;
+
+    #[test]
+    fn a_bump_marks_a_disc_and_nothing_else() {
+        let mut g = OccupancyGrid::filled(40, 40, 0.05, FREE);
+        let at = g.cell_to_world(20, 20);
+        mark_bumps(&mut g, &[at, (-5.0, -5.0)]);
+        let r = (BUMP_MARK_RADIUS_M / 0.05).ceil() as usize;
+        assert!(g.is_occupied(20, 20));
+        assert!(g.is_occupied(20 + r, 20) && g.is_occupied(20, 20 - r));
+        assert!(!g.is_occupied(20 + r, 20 + r), "a disc, not a square");
+        assert!(!g.is_occupied(20 + r + 1, 20));
+        let occupied = (0..40)
+            .flat_map(|y| (0..40).map(move |x| (x, y)))
+            .filter(|&(x, y)| g.is_occupied(x, y))
+            .count();
+        assert!(occupied < 40, "only round the contact: {occupied} cells");
+    }
 }

@@ -17,6 +17,13 @@ pub struct Agreement {
     /// `agreeing_cells / compared_cells`: unknown in the built map counts
     /// as disagreement, so an unexplored corner lowers it.
     pub agreement: f64,
+    /// `agreement` over the truth cells a lidar can see: free ones, and
+    /// occupied ones next to a free one. The inside of a 20 cm wall or of a
+    /// cabinet is never seen, and in the seed room and the plant it holds
+    /// about 11 % of the known truth cells, so a perfect survey scores
+    /// 88.7 % and 89.8 % on `agreement` but 100 % on this.
+    #[serde(default)]
+    pub visible_agreement: f64,
     /// Intersection over union of the free space of both maps.
     pub free_iou: f64,
     /// Truth-occupied cells the built map marks occupied within one cell:
@@ -42,6 +49,15 @@ pub fn compare(
     let (mut compared, mut known, mut agreeing) = (0usize, 0usize, 0usize);
     let (mut inter, mut union) = (0usize, 0usize);
     let (mut walls, mut walls_found) = (0usize, 0usize);
+    let (mut visible, mut visible_agreeing) = (0usize, 0usize);
+    let faces_free = |cx: usize, cy: usize| {
+        (-1..=1).any(|dy: isize| {
+            (-1..=1).any(|dx: isize| {
+                let (x, y) = (cx as isize + dx, cy as isize + dy);
+                x >= 0 && y >= 0 && truth.is_free(x as usize, y as usize)
+            })
+        })
+    };
     let built_at = |x: f64, y: f64| {
         let (bx, by) = to_built(x, y);
         built
@@ -78,10 +94,13 @@ pub fn compare(
                 continue;
             }
             compared += 1;
+            let seen = t_free || faces_free(cx, cy);
+            visible += usize::from(seen);
             if b_free || b_occ {
                 known += 1;
                 if t_free == b_free {
                     agreeing += 1;
+                    visible_agreeing += usize::from(seen);
                 }
             }
             if t_occ {
@@ -98,6 +117,7 @@ pub fn compare(
         known_cells: known,
         agreeing_cells: agreeing,
         agreement: share(agreeing, compared),
+        visible_agreement: share(visible_agreeing, visible),
         free_iou: share(inter, union),
         walls_found: share(walls_found, walls),
     }
@@ -123,6 +143,7 @@ mod tests {
         let t = room();
         let same = compare(&t, &t, Pose2::default(), None);
         assert_eq!(same.agreement, 1.0);
+        assert_eq!(same.visible_agreement, 1.0);
         assert_eq!(same.free_iou, 1.0);
         assert_eq!(same.walls_found, 1.0);
         let blank = OccupancyGrid::filled(20, 20, 0.1, UNKNOWN);
@@ -143,6 +164,7 @@ mod tests {
         }
         let a = compare(&t, &b, Pose2::default(), None);
         assert!((a.agreement - 0.5).abs() < 0.01, "{a:?}");
+        assert!((a.visible_agreement - 0.5).abs() < 0.01, "{a:?}");
         assert!(a.free_iou > 0.4 && a.free_iou < 0.6, "{a:?}");
     }
 }

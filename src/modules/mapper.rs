@@ -26,6 +26,9 @@ const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
 /// recast casts every scan so far: recasting after each of the ~70 closures
 /// of a survey took half its wall time (`perf`, seed room, seed 71).
 const EXPLORE_RECAST_EVERY_SCANS: usize = 150;
+/// Readings used for matching and mapping while exploring, metres.
+/// The seed drops readings past the reliable 3.5 m.
+const EXPLORE_MAX_RANGE_M: f64 = 3.5;
 
 /// What a mapper is started with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,28 +98,17 @@ impl IcpGraph {
             // it. Keep the odometry instead. Over 5 seeds in the plant and
             // the seed room, 0.02 took the mean max pose error from 1.8 m
             // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
-            min_pose_constraint: crate::exec::explore::tune("MPC", EXPLORE_MIN_POSE_CONSTRAINT), // TUNE-TEMP
+            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
             // A beam with no return says the room is open that far: in a
             // 10 m room the 3.5 m lidar sees no wall from the middle, and
             // without this the middle stays unknown until driven through.
             preprocess: PreprocessOptions {
                 clear_no_return_m: start.clear_no_return_m,
-                max_range_m: crate::exec::explore::tune("RANGE", 3.5), // TUNE-TEMP
+                max_range_m: EXPLORE_MAX_RANGE_M,
                 ..PreprocessOptions::default()
             },
             ..MapperOptions::default()
         };
-        let mut opts = opts; // TUNE-TEMP
-        if crate::exec::explore::tune("LC", 1.0) == 0.0 {
-            opts.loop_closure = None;
-        }
-        if let Some(lc) = opts.loop_closure.as_mut() {
-            lc.min_inlier_fraction = crate::exec::explore::tune("LC_INLIER", lc.min_inlier_fraction);
-            lc.min_travel_m = crate::exec::explore::tune("LC_TRAVEL", lc.min_travel_m);
-            lc.cooldown_keyframes = crate::exec::explore::tune("LC_COOL", lc.cooldown_keyframes as f64) as usize;
-        }
-        opts.submap_nearby_m = crate::exec::explore::tune("NEARBY", opts.submap_nearby_m);
-        opts.min_inlier_fraction = crate::exec::explore::tune("INLIER", opts.min_inlier_fraction);
         IcpGraph {
             mapper: IcpGraphMapper::new(opts),
             start,
@@ -139,7 +131,7 @@ impl Mapper for IcpGraph {
 
     fn live_map(&mut self) -> OccupancyGrid {
         let scans = self.mapper.stats.scans;
-        let due = self.recast && scans >= self.recast_at_scan + crate::exec::explore::tune("RECAST", EXPLORE_RECAST_EVERY_SCANS as f64) as usize;
+        let due = self.recast && scans >= self.recast_at_scan + EXPLORE_RECAST_EVERY_SCANS;
         if due || self.live.is_none() {
             let (w, h) = (self.start.max_width_m, self.start.max_height_m);
             let mut live =
