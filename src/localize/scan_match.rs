@@ -144,6 +144,21 @@ pub struct ScanMatch {
 }
 
 impl ScanMatcher {
+    /// The fitted `p` (x, y, θ) as a pose, or `None` when it is not finite
+    /// or strays past the allowed correction from `guess`.
+    fn accepted(&self, guess: Pose2, p: Vector3<f64>) -> Option<Pose2> {
+        let moved = ((p.x - guess.x_m).powi(2) + (p.y - guess.y_m).powi(2)).sqrt();
+        let turned = super::odometry::wrap_angle(p.z - guess.theta_rad).abs();
+        (p.iter().all(|v| v.is_finite())
+            && moved <= self.max_correction_m
+            && turned <= self.max_correction_rad)
+            .then(|| Pose2 {
+                x_m: p.x,
+                y_m: p.y,
+                theta_rad: super::odometry::wrap_angle(p.z),
+            })
+    }
+
     /// Fit `points` (robot frame, metres) to the field, starting from `guess`.
     /// `None` when the fit cannot be trusted.
     pub fn fit(
@@ -184,20 +199,9 @@ impl ScanMatcher {
                 break;
             }
         }
-        let moved = ((p.x - guess.x_m).powi(2) + (p.y - guess.y_m).powi(2)).sqrt();
-        let turned = super::odometry::wrap_angle(p.z - guess.theta_rad).abs();
-        if !(p.iter().all(|v| v.is_finite())
-            && moved <= self.max_correction_m
-            && turned <= self.max_correction_rad)
-        {
-            return None;
-        }
+        let pose = self.accepted(guess, p)?;
         Some(ScanMatch {
-            pose: Pose2 {
-                x_m: p.x,
-                y_m: p.y,
-                theta_rad: super::odometry::wrap_angle(p.z),
-            },
+            pose,
             inliers: last.0,
             rms_m: last.1,
         })
@@ -276,20 +280,9 @@ impl ScanMatcher {
                 break;
             }
         }
-        let moved = ((p.x - guess.x_m).powi(2) + (p.y - guess.y_m).powi(2)).sqrt();
-        let turned = super::odometry::wrap_angle(p.z - guess.theta_rad).abs();
-        if !(p.iter().all(|v| v.is_finite())
-            && moved <= self.max_correction_m
-            && turned <= self.max_correction_rad)
-        {
-            return None;
-        }
+        let pose = self.accepted(guess, p)?;
         Some(PriorFit {
-            pose: Pose2 {
-                x_m: p.x,
-                y_m: p.y,
-                theta_rad: super::odometry::wrap_angle(p.z),
-            },
+            pose,
             information: last.1,
             inliers: last.0,
         })

@@ -219,44 +219,48 @@ fn weighted_scan_points(
 ) -> Vec<WeightedPoint> {
     // A wall's edge lies anywhere in its cell: the uniform's σ.
     let map_var_m2 = resolution_m.powi(2) / 12.0;
+    beam_ends(scan, lidar, lidar.max_range_m)
+        .map(|(r, x_m, y_m)| {
+            let mut sigma_m = lidar.range_noise_fraction * r.max(1.0);
+            if r > lidar.reliable_range_m {
+                sigma_m *= BEYOND_RELIABLE_SIGMA_FACTOR;
+            }
+            WeightedPoint {
+                x_m,
+                y_m,
+                weight_per_m2: POINT_INFORMATION_SHARE / (sigma_m.powi(2) + map_var_m2),
+            }
+        })
+        .collect()
+}
+
+/// Every second beam's return up to `max_range_m`: its range and where it
+/// ends in the robot frame (the lidar sits `mount_forward_m` ahead of the
+/// centre, DESIGN.md §3.3).
+fn beam_ends<'a>(
+    scan: &'a LaserScan,
+    lidar: &'a LidarProfile,
+    max_range_m: f64,
+) -> impl Iterator<Item = (f64, f64, f64)> + 'a {
     scan.ranges_m
         .iter()
         .enumerate()
         .step_by(2)
-        .filter_map(|(i, &r)| {
+        .filter_map(move |(i, &r)| {
             let r = f64::from(r);
-            (r.is_finite() && r >= lidar.min_range_m && r <= lidar.max_range_m).then(|| {
+            (r.is_finite() && r >= lidar.min_range_m && r <= max_range_m).then(|| {
                 let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
-                let mut sigma_m = lidar.range_noise_fraction * r.max(1.0);
-                if r > lidar.reliable_range_m {
-                    sigma_m *= BEYOND_RELIABLE_SIGMA_FACTOR;
-                }
-                WeightedPoint {
-                    x_m: lidar.mount_forward_m + r * a.cos(),
-                    y_m: r * a.sin(),
-                    weight_per_m2: POINT_INFORMATION_SHARE / (sigma_m.powi(2) + map_var_m2),
-                }
+                (r, lidar.mount_forward_m + r * a.cos(), r * a.sin())
             })
         })
-        .collect()
 }
 
 /// The reliable returns of a scan as points in the robot frame, every
 /// second beam (the lidar sits `mount_forward_m` ahead of the centre,
 /// DESIGN.md §3.3).
 pub fn scan_points(scan: &LaserScan, lidar: &LidarProfile) -> Vec<(f64, f64)> {
-    let (min, max) = (lidar.min_range_m, lidar.reliable_range_m);
-    scan.ranges_m
-        .iter()
-        .enumerate()
-        .step_by(2)
-        .filter_map(|(i, &r)| {
-            let r = f64::from(r);
-            (r.is_finite() && r >= min && r <= max).then(|| {
-                let a = scan.angle_min_rad + i as f64 * scan.angle_step_rad;
-                (lidar.mount_forward_m + r * a.cos(), r * a.sin())
-            })
-        })
+    beam_ends(scan, lidar, lidar.reliable_range_m)
+        .map(|(_, x_m, y_m)| (x_m, y_m))
         .collect()
 }
 
