@@ -519,21 +519,9 @@ impl MapRoom {
 
 /// Cells within [`BUMP_MARK_RADIUS_M`] of each contact become occupied.
 fn mark_bumps(grid: &mut OccupancyGrid, bumps_m: &[(f64, f64)]) {
-    let r_cells = (BUMP_MARK_RADIUS_M / grid.resolution_m).ceil() as isize;
     for &(x, y) in bumps_m {
-        let Some((cx, cy)) = grid.world_to_cell(x, y) else {
-            continue;
-        };
-        for dy in -r_cells..=r_cells {
-            for dx in -r_cells..=r_cells {
-                let (nx, ny) = (cx as isize + dx, cy as isize + dy);
-                if dx * dx + dy * dy <= r_cells * r_cells && nx >= 0 && ny >= 0 {
-                    let (nx, ny) = (nx as usize, ny as usize);
-                    if nx < grid.width && ny < grid.height {
-                        grid.set(nx, ny, crate::map::OCCUPIED);
-                    }
-                }
-            }
+        for (cx, cy) in grid.cells_in_disc(x, y, BUMP_MARK_RADIUS_M) {
+            grid.set(cx, cy, crate::map::OCCUPIED);
         }
     }
 }

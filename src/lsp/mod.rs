@@ -403,25 +403,15 @@ impl Server<'_> {
                 Ok(path) => {
                     let r = catch_unwind(AssertUnwindSafe(|| analysis::diagnostics(&path, text)));
                     r.unwrap_or_else(|panic| {
-                        vec![lsp::Diagnostic {
-                            severity: Some(lsp::DiagnosticSeverity::ERROR),
-                            source: Some("rover".into()),
-                            message: format!(
-                                "rover failed while checking this mission: {}",
-                                panic_text(&panic)
-                            ),
-                            ..Default::default()
-                        }]
+                        vec![whole_document_error(format!(
+                            "rover failed while checking this mission: {}",
+                            panic_text(&panic)
+                        ))]
                     })
                 }
                 Err(message) => {
                     self.log(lsp::MessageType::WARNING, message.clone());
-                    vec![lsp::Diagnostic {
-                        severity: Some(lsp::DiagnosticSeverity::ERROR),
-                        source: Some("rover".into()),
-                        message,
-                        ..Default::default()
-                    }]
+                    vec![whole_document_error(message)]
                 }
             };
             self.publish(uri, diags);
@@ -438,6 +428,16 @@ impl Server<'_> {
             lsp::notification::PublishDiagnostics::METHOD.into(),
             params,
         ));
+    }
+}
+
+/// An error that belongs to no line of the document: shown at its start.
+fn whole_document_error(message: String) -> lsp::Diagnostic {
+    lsp::Diagnostic {
+        severity: Some(lsp::DiagnosticSeverity::ERROR),
+        source: Some("rover".into()),
+        message,
+        ..Default::default()
     }
 }
 

@@ -107,6 +107,31 @@ impl OccupancyGrid {
         self.get(cx, cy).is_some_and(|v| v < 0)
     }
 
+    /// The cells within `radius_m` of map-frame point `(x_m, y_m)` (a disc
+    /// of whole cells about the point's cell), clipped to the grid; none
+    /// when the point is off it.
+    pub fn cells_in_disc(&self, x_m: f64, y_m: f64, radius_m: f64) -> Vec<(usize, usize)> {
+        let r = (radius_m / self.resolution_m).ceil() as isize;
+        let Some((cx, cy)) = self.world_to_cell(x_m, y_m) else {
+            return Vec::new();
+        };
+        let mut cells = Vec::new();
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (nx, ny) = (cx as isize + dx, cy as isize + dy);
+                if nx >= 0
+                    && ny >= 0
+                    && (nx as usize) < self.width
+                    && (ny as usize) < self.height
+                    && dx * dx + dy * dy <= r * r
+                {
+                    cells.push((nx as usize, ny as usize));
+                }
+            }
+        }
+        cells
+    }
+
     /// The cell holding map-frame point `(x_m, y_m)`, or `None` outside the
     /// grid (or for a non-finite point).
     pub fn world_to_cell(&self, x_m: f64, y_m: f64) -> Option<(usize, usize)> {

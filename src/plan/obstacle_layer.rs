@@ -110,21 +110,9 @@ impl ObstacleLayer {
     /// Mark a disc as obstacle for good (a bumper contact: something the
     /// lidar cannot see, so its beams must not clear it).
     pub fn mark_disc(&mut self, grid: &OccupancyGrid, x: f64, y: f64, radius_m: f64) {
-        let r = (radius_m / grid.resolution_m).ceil() as isize;
-        let Some((cx, cy)) = grid.world_to_cell(x, y) else {
-            return;
-        };
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let (nx, ny) = (cx as isize + dx, cy as isize + dy);
-                if nx >= 0
-                    && ny >= 0
-                    && (nx as usize) < self.width
-                    && (ny as usize) < self.height
-                    && (dx * dx + dy * dy) <= r * r
-                {
-                    self.hits[ny as usize * self.width + nx as usize] = u16::MAX;
-                }
+        for (cx, cy) in grid.cells_in_disc(x, y, radius_m) {
+            if cx < self.width && cy < self.height {
+                self.hits[cy * self.width + cx] = u16::MAX;
             }
         }
     }
