@@ -285,10 +285,7 @@ impl Store {
         // Refuse a foreign or newer file before anything writes to it
         // (switching to WAL writes the header).
         store.check_version()?;
-        let mode: String = store
-            .conn
-            .query_row("PRAGMA journal_mode=WAL", [], |r| r.get(0))
-            .map_err(|e| store.err("cannot set WAL mode", &e))?;
+        let mode = store.set_wal()?;
         if !mode.eq_ignore_ascii_case("wal") {
             return Err(format!(
                 "{}: SQLite refused WAL mode (journal mode `{mode}`): is the file on a network file system?",
@@ -307,10 +304,36 @@ impl Store {
         &self.path
     }
 
+    /// Switch to WAL. SQLite answers busy at once, without its busy handler,
+    /// when rovers opening a fresh store together switch it at the same
+    /// moment, so retry here up to the same timeout.
+    fn set_wal(&self) -> Result<String, String> {
+        let deadline =
+            std::time::Instant::now() + std::time::Duration::from_millis(BUSY_TIMEOUT_MS);
+        loop {
+            match self
+                .conn
+                .query_row("PRAGMA journal_mode=WAL", [], |r| r.get::<_, String>(0))
+            {
+                Ok(mode) => return Ok(mode),
+                Err(e)
+                    if matches!(
+                        e.sqlite_error_code(),
+                        Some(ErrorCode::DatabaseBusy | ErrorCode::DatabaseLocked)
+                    ) && std::time::Instant::now() < deadline =>
+                {
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
+                Err(e) => return Err(self.err("cannot set WAL mode", &e)),
+            }
+        }
+    }
+
     fn err(&self, what: &str, e: &rusqlite::Error) -> String {
         describe(&self.path, what, e)
     }
 
+    #[cfg(test)]
     fn user_version(&self) -> Result<i64, String> {
         self.conn
             .query_row("PRAGMA user_version", [], |r| r.get(0))
@@ -318,28 +341,28 @@ impl Store {
     }
 
     fn check_version(&self) -> Result<i64, String> {
-        let v = self.user_version()?;
+        // One statement, so one snapshot: read apart, another rover's
+        // migration could commit between the version and the table count.
+        let (v, tables): (i64, i64) = self
+            .conn
+            .query_row(
+                "SELECT (SELECT user_version FROM pragma_user_version), \
+                        (SELECT count(*) FROM sqlite_master WHERE name NOT LIKE 'sqlite_%')",
+                [],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .map_err(|e| self.err("cannot read the schema version", &e))?;
         if v > SCHEMA_VERSION {
             return Err(format!(
                 "{}: the store's schema is version {v}, newer than this rover's ({SCHEMA_VERSION}); use a newer rover, or another --store",
                 self.path.display()
             ));
         }
-        if v == 0 {
-            let tables: i64 = self
-                .conn
-                .query_row(
-                    "SELECT count(*) FROM sqlite_master WHERE name NOT LIKE 'sqlite_%'",
-                    [],
-                    |r| r.get(0),
-                )
-                .map_err(|e| self.err("cannot read the schema", &e))?;
-            if tables > 0 {
-                return Err(format!(
-                    "{}: a SQLite database, but not a rover readings store (it has tables and no schema version); rover leaves it alone: give another --store",
-                    self.path.display()
-                ));
-            }
+        if v == 0 && tables > 0 {
+            return Err(format!(
+                "{}: a SQLite database, but not a rover readings store (it has tables and no schema version); rover leaves it alone: give another --store",
+                self.path.display()
+            ));
         }
         Ok(v)
     }

@@ -260,3 +260,26 @@ fn topics_have_no_wildcards() {
     assert_eq!(reading_topic(Some("a/b+#"), "x"), "readings/a_b__");
     assert_eq!(reading_topic(None, "AA:BB"), "readings/AA:BB");
 }
+
+#[test]
+fn rovers_creating_one_store_at_once_all_open_it() {
+    // The race CI met: one rover's migration committed between another's
+    // reading of the version and of the tables, which then called the
+    // fresh store foreign.
+    for round in 0..20 {
+        let path = temp(&format!("race-{round}"));
+        let barrier = std::sync::Arc::new(std::sync::Barrier::new(6));
+        let handles: Vec<_> = (0..6)
+            .map(|_| {
+                let (path, barrier) = (path.clone(), barrier.clone());
+                std::thread::spawn(move || {
+                    barrier.wait();
+                    Store::open(&path).map(|_| ())
+                })
+            })
+            .collect();
+        for h in handles {
+            h.join().unwrap().unwrap();
+        }
+    }
+}
