@@ -32,6 +32,7 @@ pub mod sim;
 pub mod slam;
 pub mod source;
 pub mod store;
+pub mod teach;
 pub mod units;
 pub mod vision;
 pub mod world;

@@ -178,6 +178,13 @@ impl Places {
         Ok(places)
     }
 
+    /// Parse and validate a places file's text (`path` names it in messages).
+    pub fn parse(path: &Path, text: &str) -> Result<Places, Diagnostic> {
+        let places: Places = crate::yaml::parse(path, text)?;
+        places.validate(path)?;
+        Ok(places)
+    }
+
     pub fn sensor(&self, id: &str) -> Option<&KnownSensor> {
         self.sensors.iter().find(|s| s.id == id)
     }
