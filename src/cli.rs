@@ -66,6 +66,31 @@ enum Command {
     },
     /// A language server for editors, over stdio (README: Editors).
     Lsp,
+    /// Drive the robot from the keyboard once and save the round as a
+    /// mission (README: Teach and repeat). Marks: waypoints, named places
+    /// (added to the places file), sensor reads and waits.
+    Teach {
+        /// The mission to write (NAME.mis); the session is kept in NAME.teach.json beside it.
+        mission: PathBuf,
+        /// The map bundle's .yaml (with --recover, the session's).
+        #[arg(long, value_name = "MAP")]
+        map: Option<PathBuf>,
+        /// Simulate this world instead of the bundle's NAME.world.yaml.
+        #[arg(long, value_name = "WORLD")]
+        sim: Option<PathBuf>,
+        /// The simulator's seed (default: the world file's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// `serial:PORT[@BAUD]`: the real robot's motor board instead of the simulator.
+        #[arg(long, value_name = "BOARD")]
+        robot: Option<String>,
+        /// `scip:PORT` or `scip-tcp:HOST:PORT`: the URG-04LX (with --robot).
+        #[arg(long, value_name = "LIDAR")]
+        lidar: Option<String>,
+        /// Write the mission from an interrupted session's NAME.teach.json, without driving.
+        #[arg(long, value_name = "TEACH_JSON")]
+        recover: Option<PathBuf>,
+    },
     /// Rewrite missions in canonical form (comments are kept).
     Fmt {
         #[arg(required = true)]
@@ -657,6 +682,23 @@ pub fn main() -> ExitCode {
             } => crate::cmd::new::map(&name, &from, resolution),
         },
         Command::Lsp => crate::lsp::run_stdio(),
+        Command::Teach {
+            mission,
+            map,
+            sim,
+            seed,
+            robot,
+            lidar,
+            recover,
+        } => crate::cmd::teach::run(crate::cmd::teach::TeachArgs {
+            mission,
+            map,
+            sim,
+            seed,
+            robot,
+            lidar,
+            recover,
+        }),
         Command::Fmt { missions, check } => crate::cmd::fmt::run(&missions, check),
         Command::Map {
             command: MapCommand::Info { map, json },

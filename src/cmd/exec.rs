@@ -404,35 +404,12 @@ fn hardware(
     args: &ExecArgs,
     resume: Option<&Resume>,
 ) -> Result<crate::hw::robot::SerialRobot, Outcome> {
-    use crate::hw::port::parse_address;
     if args.sim.is_some() || args.seed.is_some() {
         return Err(usage(
             "--sim and --seed are for the simulator, not with --robot",
         ));
     }
-    let Some(path) = board.strip_prefix("serial:") else {
-        return Err(usage(format!(
-            "--robot `{board}`: give serial:PORT[@BAUD], e.g. serial:/dev/ttyACM0"
-        )));
-    };
-    let board = parse_address(path, false, crate::cmd::sim_device::BOARD_BAUD).map_err(usage)?;
-    let Some(lidar) = lidar else {
-        return Err(usage(
-            "--robot needs --lidar scip:PORT (or scip-tcp:HOST:PORT): rover cannot localize without its lidar",
-        ));
-    };
-    let lidar = if let Some(p) = lidar.strip_prefix("scip-tcp:") {
-        parse_address(p, true, 0)
-    } else if let Some(p) = lidar.strip_prefix("scip:") {
-        // The URG-04LX's USB port ignores the baud rate; its RS-232 one
-        // starts at 19200.
-        parse_address(p, false, 19_200)
-    } else {
-        Err(format!(
-            "--lidar `{lidar}`: give scip:PORT or scip-tcp:HOST:PORT"
-        ))
-    }
-    .map_err(usage)?;
+    let (board, lidar) = robot_ports(board, lidar)?;
     let profile = checked.robot.camera.clone();
     let mut has_depth = false;
     let camera: Option<crate::hw::camera::OpenCamera> = match args.camera.as_deref() {
@@ -446,7 +423,8 @@ fn hardware(
         }
         Some(c) => {
             if let Some(p) = c.strip_prefix("sim-tcp:") {
-                let Ok(crate::hw::port::Address::Tcp { host, port }) = parse_address(p, true, 0)
+                let Ok(crate::hw::port::Address::Tcp { host, port }) =
+                    crate::hw::port::parse_address(p, true, 0)
                 else {
                     return Err(usage(format!("--camera `{c}`: give sim-tcp:HOST:PORT")));
                 };
@@ -530,6 +508,38 @@ fn hardware(
     Ok(robot.with_ble(link))
 }
 
+/// The motor board's and the lidar's addresses from `--robot` and `--lidar`.
+pub(super) fn robot_ports(
+    board: &str,
+    lidar: Option<&str>,
+) -> Result<(crate::hw::port::Address, crate::hw::port::Address), Outcome> {
+    use crate::hw::port::parse_address;
+    let Some(path) = board.strip_prefix("serial:") else {
+        return Err(usage(format!(
+            "--robot `{board}`: give serial:PORT[@BAUD], e.g. serial:/dev/ttyACM0"
+        )));
+    };
+    let board = parse_address(path, false, crate::cmd::sim_device::BOARD_BAUD).map_err(usage)?;
+    let Some(lidar) = lidar else {
+        return Err(usage(
+            "--robot needs --lidar scip:PORT (or scip-tcp:HOST:PORT): rover cannot localize without its lidar",
+        ));
+    };
+    let lidar = if let Some(p) = lidar.strip_prefix("scip-tcp:") {
+        parse_address(p, true, 0)
+    } else if let Some(p) = lidar.strip_prefix("scip:") {
+        // The URG-04LX's USB port ignores the baud rate; its RS-232 one
+        // starts at 19200.
+        parse_address(p, false, 19_200)
+    } else {
+        Err(format!(
+            "--lidar `{lidar}`: give scip:PORT or scip-tcp:HOST:PORT"
+        ))
+    }
+    .map_err(usage)?;
+    Ok((board, lidar))
+}
+
 /// The simulator for a checked mission (`--sim WORLD`, else the bundle's
 /// world file) and its true layout. Reports its own errors.
 pub(super) fn simulator(
@@ -560,14 +570,6 @@ pub(super) fn simulator(
             )));
         }
     };
-    let world = World::load(&world_file).map_err(|d| {
-        eprint_diags(&[d], None);
-        Outcome::Invalid
-    })?;
-    let layout = Map::load(&world.layout_path(&world_file)).map_err(|e| {
-        eprint_diags(&[check::map_diagnostic(&e)], None);
-        Outcome::Invalid
-    })?;
     let options = SimOptions {
         seed,
         start_pose: resume.and_then(|r| r.checkpoint.true_pose),
@@ -575,14 +577,33 @@ pub(super) fn simulator(
         camera_enabled,
         ..SimOptions::default()
     };
-    let mut sim = Sim::new(&world, &layout, &checked.robot, options).map_err(|e| {
+    let places = checked.bundle.as_ref().map(|b| &b.places);
+    simulator_for(&world_file, &checked.robot, places, options)
+}
+
+/// The simulator of `world_file` for `profile`'s robot, and its true
+/// layout. With `places`, its radio keeps the robot's policy: only the
+/// bundle's sensors, each in its kind's layout. Reports its own errors.
+pub(super) fn simulator_for(
+    world_file: &Path,
+    profile: &crate::profile::RobotProfile,
+    places: Option<&crate::places::Places>,
+    options: SimOptions,
+) -> Result<(Sim, crate::map::OccupancyGrid), Outcome> {
+    let world = World::load(world_file).map_err(|d| {
+        eprint_diags(&[d], None);
+        Outcome::Invalid
+    })?;
+    let layout = Map::load(&world.layout_path(world_file)).map_err(|e| {
+        eprint_diags(&[check::map_diagnostic(&e)], None);
+        Outcome::Invalid
+    })?;
+    let mut sim = Sim::new(&world, &layout, profile, options).map_err(|e| {
         eprintln!("error: {}: {e}", world_file.display());
         Outcome::Invalid
     })?;
-    // The simulated radio keeps the robot's policy: only the bundle's
-    // sensors, each in its kind's layout.
-    if let Some(bundle) = &checked.bundle {
-        sim.set_ble_directory(crate::ble::Directory::from_places(&bundle.places));
+    if let Some(places) = places {
+        sim.set_ble_directory(crate::ble::Directory::from_places(places));
     }
     Ok((sim, layout.grid))
 }

@@ -25,6 +25,7 @@ pub mod scen;
 pub mod sim_device;
 pub mod skeleton;
 pub mod slam;
+pub mod teach;
 pub mod vision;
 
 /// A map bundle's map and its places file (none: no places), each error

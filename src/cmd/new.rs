@@ -193,7 +193,7 @@ pub fn grid_from_plan(bytes: &[u8], resolution_m: f64) -> Result<OccupancyGrid, 
     Ok(grid)
 }
 
-fn abs(p: &Path) -> PathBuf {
+pub(super) fn abs(p: &Path) -> PathBuf {
     let p = if p.as_os_str().is_empty() {
         Path::new(".")
     } else {
@@ -204,7 +204,7 @@ fn abs(p: &Path) -> PathBuf {
 }
 
 /// `target` written relative to the folder `base`, with `/` separators.
-fn relative(target: &Path, base: &Path) -> String {
+pub(super) fn relative(target: &Path, base: &Path) -> String {
     let t: Vec<Component> = target.components().collect();
     let b: Vec<Component> = base.components().collect();
     let common = t.iter().zip(&b).take_while(|(x, y)| x == y).count();

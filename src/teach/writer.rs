@@ -17,6 +17,9 @@ const AT_MARK_M: f64 = 0.15;
 /// than this from the straight line between the steps (Douglas–Peucker):
 /// the planner then keeps to the taught route, not one of its own.
 pub const BEND_TOLERANCE_M: f64 = 0.2;
+/// A BLE connection fails now and then: reads get the shipped missions'
+/// timeout and retries (missions/plant.mis).
+const READ_POLICY: &str = "timeout 15 s on failure retry 2";
 
 /// The mission's text. `map_rel` is the bundle as the mission names it.
 pub fn mission_text(session: &Session, places: &Places, map_rel: &str) -> Result<String, String> {
@@ -92,8 +95,10 @@ pub fn mission_text(session: &Session, places: &Places, map_rel: &str) -> Result
                 w.comment(&format!("{}. read {where_}: {why}", n + 1));
                 w.arrive(p);
                 match target {
-                    ReadTarget::Sensor(id) => w.line(&format!("read ble of sensor \"{id}\"")),
-                    ReadTarget::Address(a) => w.line(&format!("read ble of {a}")),
+                    ReadTarget::Sensor(id) => {
+                        w.line(&format!("read ble of sensor \"{id}\" {READ_POLICY}"))
+                    }
+                    ReadTarget::Address(a) => w.line(&format!("read ble of {a} {READ_POLICY}")),
                 }
             }
             MarkKind::Wait { seconds } => {
@@ -339,7 +344,7 @@ mod tests {
                 "goto \"bench\"",
                 "goto 4.05 m, 0.80 m",
                 "goto \"corner\"",
-                "read ble of sensor \"conveyor-1\"",
+                "read ble of sensor \"conveyor-1\" timeout 15 s on failure retry 2",
                 "wait 5 s",
                 "}",
             ],
