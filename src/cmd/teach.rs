@@ -374,29 +374,9 @@ fn write_mission(
     Outcome::Ok
 }
 
-/// `bytes` into `path` by a temporary file in the same folder and a rename,
-/// so a reader sees the old file or the new one, never half of one.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    use std::io::Write as _;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        })
-        .and_then(|()| std::fs::rename(&tmp, path));
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("cannot write: {}", crate::yaml::io_reason(&e))
-    })
+    crate::files::write_atomically(path, bytes)
+        .map_err(|e| format!("cannot write: {}", crate::yaml::io_reason(&e)))
 }
 
 enum Ended {
