@@ -305,6 +305,12 @@ fn diagnostics_completion_hover_definition_formatting() {
     );
 
     assert!(c.request("shutdown", Value::Null).response_result.is_ok());
+    // After shutdown, requests are refused until exit.
+    let late = c.at("textDocument/hover", &u, 2, 9);
+    assert_eq!(
+        late.response_result.unwrap_err().code,
+        lsp_server::ErrorCode::InvalidRequest as i32
+    );
     c.notify("exit", Value::Null);
     assert!(server.join().unwrap(), "clean exit after shutdown");
 }

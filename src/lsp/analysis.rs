@@ -95,6 +95,7 @@ const KEYWORDS: &[&str] = &[
     "map",
     "robot",
     "speed limit",
+    "max speed",
     "goto",
     "go to",
     "sweep",
@@ -124,6 +125,8 @@ const KEYWORDS: &[&str] = &[
     "return to",
     "map room",
     "up to",
+    // `map room up to 10 m x 8 m`
+    "x",
     "save to",
     "sensor",
     "standoff",
@@ -357,4 +360,29 @@ pub fn formatting(path: &Path, text: &str) -> Result<Vec<lsp::TextEdit>, String>
         range: lsp::Range::new(lsp::Position::new(0, 0), end),
         new_text: formatted,
     }])
+}
+
+#[cfg(test)]
+mod tests {
+    /// Completion offers every keyword of the grammar: the list above is
+    /// written by hand (with the phrases keywords form), so this keeps it
+    /// in step with `grammar/mission.pest`.
+    #[test]
+    fn completion_knows_every_keyword_of_the_grammar() {
+        let pest = include_str!("../../grammar/mission.pest");
+        let block = pest
+            .split("keyword = _{")
+            .nth(1)
+            .and_then(|b| b.split('}').next())
+            .expect("the grammar's keyword rule");
+        let keywords: Vec<&str> = block.split('"').skip(1).step_by(2).collect();
+        assert!(keywords.len() > 40, "{keywords:?}");
+        let words: Vec<&str> = super::KEYWORDS
+            .iter()
+            .flat_map(|k| k.split_whitespace())
+            .collect();
+        for k in keywords {
+            assert!(words.contains(&k), "`{k}` is not offered by completion");
+        }
+    }
 }

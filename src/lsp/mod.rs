@@ -149,6 +149,18 @@ impl Server<'_> {
             );
             return self.send(e);
         }
+        // LSP: after `shutdown` every request but `exit` is an invalid request.
+        if self.shutdown {
+            let e = Response::new_err(
+                id,
+                ErrorCode::InvalidRequest as i32,
+                format!(
+                    "`{}` after shutdown: the server only waits for exit",
+                    r.method
+                ),
+            );
+            return self.send(e);
+        }
         if r.method == "shutdown" {
             self.shutdown = true;
             return self.send(Response::new_ok(id, ()));
