@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 const MISSION: &str = "mission \"round\" {\n  map \"../maps/plant.yaml\"\n  GOTO \"dok\"\n  wait 10 s\n  Log   \"done\"\n}\n";
 
 #[test]
-fn neovim_reads_diagnostics_completes_and_formats() {
+fn neovim_reads_diagnostics_completes_hovers_jumps_and_formats() {
     let found = Command::new("nvim")
         .arg("--version")
         .stdout(Stdio::null())
@@ -88,6 +88,19 @@ fn neovim_reads_diagnostics_completes_and_formats() {
     );
     assert!(!units.contains(&"dock"), "{units:?}");
     assert!(t.contains("diagnostics: 0"), "the fix clears them:\n{t}");
+    // Hover over `dock` gives its coordinates; definition opens its line.
+    let hover = find("hover at 3:10: ");
+    assert!(hover.contains("dock") && hover.contains("0.6"), "{hover}");
+    let places = std::fs::read_to_string(ws.join("maps/plant.places.yaml")).unwrap();
+    let dock_line = places
+        .lines()
+        .position(|l| l.trim_start().starts_with("dock:"))
+        .unwrap()
+        + 1;
+    assert_eq!(
+        find("definition at 3:10: "),
+        format!("definition at 3:10: plant.places.yaml:{dock_line}")
+    );
     // Formatting gives what `rover fmt` writes for the fixed text.
     let formatted: String = t
         .split("== formatting\n")
