@@ -378,3 +378,56 @@ fn bad_teach_input_is_refused_with_its_reason() {
         "keep me"
     );
 }
+
+/// The real robot's path through its serial drivers: `rover sim-device`
+/// emulates the motor board and the URG-04LX on pseudo-terminals.
+#[test]
+fn teach_drives_the_robot_over_its_serial_ports() {
+    let ws = workspace("teach-serial");
+    let dev_dir = ws.join("dev");
+    let mut device = Command::new(env!("CARGO_BIN_EXE_rover"))
+        .args(["sim-device", "maps/plant.world.yaml", "--dir"])
+        .arg(&dev_dir)
+        .current_dir(&ws)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start sim-device");
+    let mut out = std::io::BufReader::new(device.stdout.take().unwrap());
+    let mut line = String::new();
+    while !line.contains("ready") {
+        line.clear();
+        let n = std::io::BufRead::read_line(&mut out, &mut line).unwrap();
+        assert!(n > 0, "sim-device ended before it was ready");
+    }
+    std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
+    let args = format!(
+        "missions/serial.mis --map maps/plant.yaml --robot serial:{} --lidar scip:{}",
+        dev_dir.join("board").display(),
+        dev_dir.join("lidar").display()
+    );
+    let t = Tmux::start("serial", &ws, &args);
+    t.wait_for("pose     1.00   0.80");
+    forward(&t, 3.0);
+    t.keys(&["m"]);
+    t.wait_for("1. waypoint");
+    t.keys(&["q"]);
+    let code = t.exit_code();
+    let _ = device.kill();
+    let _ = device.wait();
+    assert_eq!(code, 0, "stderr: {}", t.stderr());
+    let mission = std::fs::read_to_string(ws.join("missions/serial.mis")).unwrap();
+    println!("{mission}");
+    assert!(mission.contains("on the robot (serial:"), "{mission}");
+    let x: f64 = mission
+        .split("# 1. waypoint at ")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.parse().ok())
+        .expect("the waypoint's x");
+    // 0.2 m/s for 3 s from x = 1.0, give or take the ramps and the keys.
+    assert!((1.3..2.0).contains(&x), "the waypoint is at x = {x}");
+    let check = rover_in(&ws, &["check", "missions/serial.mis"]);
+    assert_eq!(check.code, 0, "{}{}", check.stdout, check.stderr);
+}
