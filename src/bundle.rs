@@ -24,12 +24,14 @@ pub struct Bundle {
     /// The route planner on the map inflated by the footprint plus
     /// [`CLEARANCE_MARGIN_M`], built when first asked for (checking alone
     /// does not need it); `goto` and the estimates use it.
-    planner: std::sync::OnceLock<crate::plan::RoadmapPlanner>,
+    /// Shared by copies: it depends only on what they share.
+    planner: std::sync::Arc<std::sync::OnceLock<crate::plan::RoadmapPlanner>>,
     footprint_radius_m: f64,
 }
 
-/// A copy without the route planner, which the copy builds again when first
-/// asked for: the checker's bundle cache hands out copies.
+/// A copy that shares the route planner, built or not: the checker's bundle
+/// cache hands out copies, and each edit in `rover lsp` would otherwise
+/// build the roadmap again for a hover.
 impl Clone for Bundle {
     fn clone(&self) -> Bundle {
         Bundle {
@@ -39,7 +41,7 @@ impl Clone for Bundle {
             traversable: self.traversable.clone(),
             start: self.start.clone(),
             reachable: self.reachable.clone(),
-            planner: std::sync::OnceLock::new(),
+            planner: std::sync::Arc::clone(&self.planner),
             footprint_radius_m: self.footprint_radius_m,
         }
     }
@@ -80,7 +82,7 @@ impl Bundle {
             traversable,
             start,
             reachable,
-            planner: std::sync::OnceLock::new(),
+            planner: Default::default(),
             footprint_radius_m,
         }
     }
