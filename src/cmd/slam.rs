@@ -13,7 +13,7 @@ use crate::robot::Pose2;
 use crate::slam::icp::IcpMetric;
 use crate::slam::log::{self, Log, LogFormat};
 use crate::slam::loop_closure::LoopClosureOptions;
-use crate::slam::mapper::{Mapper, MapperOptions, MotionPrior};
+use crate::slam::mapper::{ClosureRejection, Mapper, MapperOptions, MotionPrior};
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -311,6 +311,18 @@ pub fn run_log(args: SlamArgs) -> Outcome {
             "closures_tried": st.closures_tried,
             "closures_accepted": st.closures.len(),
             "rejections": rejections,
+            "closures_offered": st.offered.len(),
+            "closures_rejected_by_consistency": {
+                "outside_window": st.rejected_by(ClosureRejection::OutsideWindow),
+                "inconsistent": st.rejected_by(ClosureRejection::Inconsistent),
+                "unconfirmed": st.rejected_by(ClosureRejection::Unconfirmed),
+                "invalid": st.rejected_by(ClosureRejection::Invalid),
+            },
+            "closures_switched_off": st.switched_off(),
+            "submaps_built": st.submaps_built,
+            "loop_closure_s": st.loop_closure_s,
+            "optimise_s": st.optimise_s,
+            "loop_closure_share": if r.slam_s > 0.0 { st.loop_closure_s / r.slam_s } else { 0.0 },
             "closure_correction_mean_m": before,
             "closure_residual_after_mean_m": after,
             "final_chi2": r.mapper.graph.chi2(),
@@ -348,6 +360,15 @@ pub fn run_log(args: SlamArgs) -> Outcome {
             st.closures_tried,
             st.closures.len(),
             rejections
+        );
+        println!(
+            "  closures offered to the graph {}: rejected by agreement {} (outside the window {}, inconsistent {}, unconfirmed {}); switched off by the back end {}",
+            st.offered.len(),
+            st.rejected_by_consistency(),
+            st.rejected_by(ClosureRejection::OutsideWindow),
+            st.rejected_by(ClosureRejection::Inconsistent),
+            st.rejected_by(ClosureRejection::Unconfirmed),
+            st.switched_off()
         );
         println!(
             "  closures: mean correction {before:.3} m when found, mean residual {after:.3} m after optimisation; graph chi2 {:.1}",

@@ -23,7 +23,6 @@
 use super::icp::{self, IcpMetric, IcpOptions, IcpResult, Target};
 use super::preprocess::ScanPoint;
 use super::se2;
-use crate::plan::distance_transform;
 use crate::robot::Pose2;
 
 /// Tuning of loop closure.
@@ -67,6 +66,22 @@ pub struct LoopClosureOptions {
     pub every_keyframes: usize,
     /// Points scored in the correlative search (the rest only in ICP).
     pub max_search_points: usize,
+    /// Closure verification (see [`super::consistency`]): a closure enters
+    /// the graph only once another one of its cluster (new keyframes at
+    /// most `cluster_keyframes` apart) agrees with it through the odometry
+    /// chain; 1 takes every closure as it comes.
+    pub min_cluster_size: usize,
+    pub cluster_keyframes: usize,
+    /// Standard deviation of a closure's relative pose in the agreement test...
+    pub consistency_sigma_m: f64,
+    pub consistency_sigma_rad: f64,
+    /// ...plus the chain's drift per metre of path between the two
+    /// closures' ends (both old and new).
+    pub drift_sigma_m_per_m: f64,
+    pub drift_sigma_rad_per_m: f64,
+    /// The χ² (3 degrees of freedom) two closures must stay under to agree:
+    /// 11.34 is the 99 % quantile.
+    pub consistency_chi2: f64,
 }
 
 impl Default for LoopClosureOptions {
@@ -97,6 +112,13 @@ impl Default for LoopClosureOptions {
             cooldown_keyframes: 3,
             every_keyframes: 1,
             max_search_points: 100,
+            min_cluster_size: 2,
+            cluster_keyframes: 20,
+            consistency_sigma_m: 0.05,
+            consistency_sigma_rad: 1f64.to_radians(),
+            drift_sigma_m_per_m: 0.02,
+            drift_sigma_rad_per_m: 0.5f64.to_radians(),
+            consistency_chi2: 11.34,
         }
     }
 }
@@ -245,9 +267,12 @@ pub struct Verified {
 }
 
 /// An old keyframe's neighbourhood, ready to verify closures against: the
-/// points (map frame), their k-d tree, and the correlative search's score
-/// field. Built once and reused while the robot passes by (the mapper drops
-/// it when the graph is optimised and the points move).
+/// points, their k-d tree, and the correlative search's score field. The
+/// mapper builds it in the old keyframe's own frame, so an optimisation
+/// that moves the keyframe leaves it valid (only one that bends the
+/// neighbourhood itself makes it stale); Cartographer's submaps are kept
+/// for the same reason (Hess, Kohler, Rapp & Andor, "Real-time loop
+/// closure in 2D LIDAR SLAM", ICRA 2016).
 pub struct OldSubmap {
     target: Target,
     field: Option<ScoreField>,
@@ -260,6 +285,15 @@ impl OldSubmap {
             target: Target::new(points),
             field,
         }
+    }
+
+    /// Approximate heap size, bytes (the mapper bounds its cache by it).
+    pub fn bytes(&self) -> usize {
+        let field = self
+            .field
+            .as_ref()
+            .map_or(0, |f| 4 * (f.score.len() + f.pooled.len()));
+        field + self.target.points.len() * std::mem::size_of::<ScanPoint>() * 2
     }
 }
 
@@ -305,16 +339,39 @@ impl ScoreField {
             return None;
         }
         let mut hit = vec![false; width * height];
+        let mut cells = Vec::new();
         for p in points {
             let cx = ((p.x_m - origin[0]) / res) as usize;
             let cy = ((p.y_m - origin[1]) / res) as usize;
-            if cx < width && cy < height {
-                hit[cy * width + cx] = true;
+            if cx < width && cy < height && !std::mem::replace(&mut hit[cy * width + cx], true) {
+                cells.push((cx as i64, cy as i64));
             }
         }
-        let d = distance_transform(width, height, |x, y| hit[y * width + x]);
+        // exp(−d²/2σ²) of the distance (in cells) to the nearest hit cell,
+        // out to the margin: each hit cell stamps its disc with max. The
+        // field used to be a full Euclidean distance transform plus an exp
+        // per cell, most of loop closure's time on MIT-CSAIL (perf); the
+        // values within the margin are the same, past it they were < 4e-6.
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
-        let score: Vec<f32> = d.iter().map(|&c| (-(c * c) * k).exp() as f32).collect();
+        let r = (margin_m / res).ceil() as i64;
+        let disc: Vec<(i64, i64, f32)> = (-r..=r)
+            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| dx * dx + dy * dy <= r * r)
+            .map(|(dx, dy)| (dx, dy, (-((dx * dx + dy * dy) as f64) * k).exp() as f32))
+            .collect();
+        let mut score = vec![0.0f32; width * height];
+        let (w, h) = (width as i64, height as i64);
+        for &(cx, cy) in &cells {
+            for &(dx, dy, v) in &disc {
+                let (x, y) = (cx + dx, cy + dy);
+                if x >= 0 && y >= 0 && x < w && y < h {
+                    let c = &mut score[(y * w + x) as usize];
+                    if v > *c {
+                        *c = v;
+                    }
+                }
+            }
+        }
         let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
         let (pooled, pad) = max_pool(&score, width, height, step_cells);
         Some(ScoreField {

@@ -9,16 +9,22 @@
 //!    scan a keyframe: a pose-graph node, tied to the previous one by the
 //!    matched motion;
 //! 5. on a new keyframe, look for a loop closure ([`super::loop_closure`]);
-//!    an accepted one adds an edge, the graph is optimised, the submap rebuilt.
+//!    a verified one is offered to [`Mapper::offer_closure`], which admits it
+//!    only once another closure of its cluster agrees with it
+//!    ([`super::consistency`]); an admitted one adds an edge, the graph is
+//!    optimised (least squares, then dynamic covariance scaling on the loop
+//!    edges, which switches off a closure the others contradict), the
+//!    submap rebuilt.
 //!
 //! At the end, [`Mapper::trajectory`] gives every scan's pose (its keyframe's
 //! optimised pose composed with the scan's offset from it) and
 //! [`Mapper::build_map`] ray-casts every scan into a log-odds grid.
 
+use super::consistency::{self, Hypothesis};
 use super::icp::{self, IcpOptions, Target};
 use super::loop_closure::{self, LoopClosureOptions, OldSubmap, Rejection};
 use super::occupancy::{LogOddsGrid, OccupancyOptions};
-use super::pose_graph::{OptimizeOptions, PoseGraph, RobustKernel};
+use super::pose_graph::{OptimizeOptions, PoseGraph, RobustEdges, RobustKernel};
 use super::preprocess::{PreprocessOptions, ScanPoint, preprocess};
 use super::se2::{compose, relative};
 use crate::map::OccupancyGrid;
@@ -70,6 +76,10 @@ pub struct MapperOptions {
     pub edge_sigma_m: f64,
     pub edge_sigma_rad: f64,
     pub optimize: OptimizeOptions,
+    /// After `optimize` converges, optimise again with this kernel on the
+    /// loop edges only (the back end's say over closures: DCS switches off
+    /// one the rest of the graph contradicts). `None`: `optimize` alone.
+    pub switch_kernel: Option<RobustKernel>,
     pub occupancy: OccupancyOptions,
 }
 
@@ -100,6 +110,9 @@ impl Default for MapperOptions {
                 max_iterations: 30,
                 ..OptimizeOptions::default()
             },
+            // Agarwal et al.'s Φ = 1: started from the least-squares
+            // optimum, a closure that agrees keeps its χ² under 1 (weight 1).
+            switch_kernel: Some(RobustKernel::Dcs { phi: 1.0 }),
             occupancy: OccupancyOptions::default(),
         }
     }
@@ -125,8 +138,52 @@ pub struct Closure {
     pub edge: usize,
     /// How far the estimate was from the verified pose, metres.
     pub correction_m: f64,
+    /// ICP's inlier fraction (NaN for a closure offered from outside).
     pub inlier_fraction: f64,
+    /// The back end's weight on it after the last optimisation
+    /// ([`MapperOptions::switch_kernel`]): 1 kept, near 0 switched off.
+    pub weight: f64,
+    /// Index into [`MapperStats::offered`].
+    pub offer: usize,
 }
+
+/// Why an offered closure was not admitted to the graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClosureRejection {
+    /// Keyframes that do not exist, the same one twice, or a non-finite pose.
+    Invalid,
+    /// It claims more drift than the search window allows for.
+    OutsideWindow,
+    /// It disagrees with the closures already admitted from its cluster, or
+    /// is not in the cluster's largest agreeing set.
+    Inconsistent,
+    /// Its cluster ended before another closure agreed with it.
+    Unconfirmed,
+}
+
+/// Where an offered closure stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ClosureStatus {
+    /// Waiting for another closure of its cluster to agree with it.
+    Pending,
+    /// In the graph as edge `edge` (its weight is in [`Closure::weight`]).
+    Accepted { edge: usize },
+    Rejected(ClosureRejection),
+}
+
+/// A closure hypothesis offered to the graph ([`Mapper::offer_closure`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OfferedClosure {
+    pub old: usize,
+    pub new: usize,
+    /// Keyframe `new`'s pose in keyframe `old`'s frame.
+    pub measurement: Pose2,
+    pub status: ClosureStatus,
+}
+
+/// Weight under which an accepted closure counts as switched off.
+pub const SWITCHED_OFF_WEIGHT: f64 = 0.5;
 
 /// Counters over a run.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -143,7 +200,54 @@ pub struct MapperStats {
     /// Seconds spent verifying closures and optimising.
     pub loop_closure_s: f64,
     pub optimise_s: f64,
+    /// Every closure offered to the graph, verified by the scan matcher or
+    /// from outside, with its fate.
+    pub offered: Vec<OfferedClosure>,
+    /// Old keyframes' submaps built for the correlative search (each is
+    /// reused until an optimisation bends its neighbourhood).
+    pub submaps_built: usize,
 }
+
+impl MapperStats {
+    /// Offered closures rejected by the agreement test (or still pending).
+    pub fn rejected_by_consistency(&self) -> usize {
+        self.offered
+            .iter()
+            .filter(|o| !matches!(o.status, ClosureStatus::Accepted { .. }))
+            .count()
+    }
+
+    /// Closures in the graph that the back end switched off.
+    pub fn switched_off(&self) -> usize {
+        self.closures
+            .iter()
+            .filter(|c| c.weight < SWITCHED_OFF_WEIGHT)
+            .count()
+    }
+
+    /// Offered closures by rejection reason.
+    pub fn rejected_by(&self, why: ClosureRejection) -> usize {
+        self.offered
+            .iter()
+            .filter(|o| o.status == ClosureStatus::Rejected(why))
+            .count()
+    }
+}
+
+/// An old keyframe's submap in its own frame, and the relative poses of
+/// the keyframes it was built from (to tell when it has gone stale).
+struct CachedSubmap {
+    members: Vec<(usize, Pose2)>,
+    submap: OldSubmap,
+    last_used: u64,
+}
+
+/// A cached submap is rebuilt once a member keyframe moved this much
+/// relative to the old keyframe (metres, radians).
+const STALE_M: f64 = 0.02;
+const STALE_RAD: f64 = 0.005;
+/// The submap cache's budget: MIT-CSAIL's 40 m fields are ~6 MB each.
+const SUBMAP_CACHE_BYTES: usize = 192 << 20;
 
 struct Keyframe {
     features: Vec<ScanPoint>,
@@ -176,8 +280,11 @@ pub struct Mapper {
     velocity: Pose2,
     path_m: f64,
     since_closure: usize,
-    /// Old keyframes' submaps built for closure checks, until the next optimisation.
-    old_submaps: HashMap<usize, OldSubmap>,
+    /// Old keyframes' submaps built for closure checks, in their frames.
+    old_submaps: HashMap<usize, CachedSubmap>,
+    submap_clock: u64,
+    /// Offers (indices into `stats.offered`) of the current closure cluster.
+    cluster: Vec<usize>,
     pub stats: MapperStats,
 }
 
@@ -198,6 +305,8 @@ impl Mapper {
             path_m: 0.0,
             since_closure: usize::MAX,
             old_submaps: HashMap::new(),
+            submap_clock: 0,
+            cluster: Vec::new(),
             stats: MapperStats::default(),
         }
     }
@@ -327,43 +436,31 @@ impl Mapper {
         }
         let edges: Vec<(usize, usize)> = self.graph.edges.iter().map(|e| (e.from, e.to)).collect();
         let uncorrected = loop_closure::uncorrected_path_m(&edges, &self.drift_path_m, k);
-        let mut accepted = false;
+        let mut changed = false;
         for j in found {
             report.closures_tried += 1;
             self.stats.closures_tried += 1;
-            if !self.old_submaps.contains_key(&j) {
-                // Keyframes around the old one, but none less than half the
-                // closure's path length behind the new one.
-                let lo = j.saturating_sub(lc.submap_half_width);
-                let hi = (j + lc.submap_half_width).min(k);
-                let points: Vec<ScanPoint> = (lo..=hi)
-                    .filter(|&i| self.travelled_m[i] - self.travelled_m[j] <= 0.5 * lc.min_travel_m)
-                    .flat_map(|i| {
-                        let p = poses[i];
-                        self.keyframes[i]
-                            .features
-                            .iter()
-                            .map(move |f| f.transformed(p))
-                    })
-                    .collect();
-                self.old_submaps.insert(j, OldSubmap::new(points, lc));
-            }
-            let old = &self.old_submaps[&j];
+            self.old_submap(j, k, &poses, lc);
+            let old = &self.old_submaps[&j].submap;
             let window = lc.widened(uncorrected[j]);
-            match loop_closure::verify(&self.keyframes[k].features, poses[k], old, &window) {
+            // The search runs in keyframe j's frame, where its submap is,
+            // so the verified pose is the closure's measurement.
+            let guess = relative(poses[j], poses[k]);
+            let verified = loop_closure::verify(&self.keyframes[k].features, guess, old, &window);
+            match verified {
                 Ok(v) => {
-                    let edge = self.graph.edges.len();
-                    self.graph
-                        .add_edge(j, k, relative(poses[j], v.pose), self.information());
-                    self.stats.closures.push(Closure {
-                        old: j,
-                        new: k,
-                        edge,
-                        correction_m: v.correction_m,
-                        inlier_fraction: v.icp.inlier_fraction,
-                    });
-                    report.closures_accepted += 1;
-                    accepted = true;
+                    let (id, graph_changed) =
+                        self.offer_relative(j, k, v.pose, v.icp.inlier_fraction);
+                    changed |= graph_changed;
+                    if graph_changed {
+                        report.closures_accepted += 1;
+                    }
+                    // A closure waiting for agreement also starts the cooldown.
+                    if self.stats.offered[id].status
+                        != ClosureStatus::Rejected(ClosureRejection::OutsideWindow)
+                    {
+                        self.since_closure = 0;
+                    }
                     break;
                 }
                 Err(why) => match self.stats.rejections.iter_mut().find(|(r, _)| *r == why) {
@@ -372,21 +469,252 @@ impl Mapper {
                 },
             }
         }
-        if accepted {
-            self.since_closure = 0;
-            self.optimise();
+        if changed {
             // The current scan is this keyframe: continue from its new pose.
             self.last_pose = self.graph.nodes[k].pose;
         }
         self.stats.loop_closure_s += started.elapsed().as_secs_f64();
     }
 
+    /// Makes sure `old_submaps[j]` is keyframe `j`'s submap (its neighbours'
+    /// points in its frame): kept while its neighbourhood is not bent.
+    fn old_submap(
+        &mut self,
+        j: usize,
+        k: usize,
+        poses: &[Pose2],
+        lc: &LoopClosureOptions,
+    ) {
+        self.submap_clock += 1;
+        // Keyframes around the old one, but none less than half the
+        // closure's path length behind the new one.
+        let lo = j.saturating_sub(lc.submap_half_width);
+        let hi = (j + lc.submap_half_width).min(k);
+        let members: Vec<(usize, Pose2)> = (lo..=hi)
+            .filter(|&i| self.travelled_m[i] - self.travelled_m[j] <= 0.5 * lc.min_travel_m)
+            .map(|i| (i, relative(poses[j], poses[i])))
+            .collect();
+        let fresh = self.old_submaps.get(&j).is_some_and(|c| {
+            c.members.len() == members.len()
+                && c.members.iter().zip(&members).all(|(a, b)| {
+                    let d = relative(a.1, b.1);
+                    a.0 == b.0
+                        && d.x_m.hypot(d.y_m) <= STALE_M
+                        && d.theta_rad.abs() <= STALE_RAD
+                })
+        });
+        if !fresh {
+            let points: Vec<ScanPoint> = members
+                .iter()
+                .flat_map(|&(i, p)| self.keyframes[i].features.iter().map(move |f| f.transformed(p)))
+                .collect();
+            let submap = OldSubmap::new(points, lc);
+            self.stats.submaps_built += 1;
+            self.old_submaps.insert(
+                j,
+                CachedSubmap {
+                    members,
+                    submap,
+                    last_used: 0,
+                },
+            );
+            self.evict_submaps(j);
+        }
+        let clock = self.submap_clock;
+        if let Some(cached) = self.old_submaps.get_mut(&j) {
+            cached.last_used = clock;
+        }
+    }
+
+    /// Drops the least recently used submaps (never `keep`) over the budget.
+    fn evict_submaps(&mut self, keep: usize) {
+        let mut total: usize = self.old_submaps.values().map(|c| c.submap.bytes()).sum();
+        while total > SUBMAP_CACHE_BYTES {
+            let Some((&oldest, _)) = self
+                .old_submaps
+                .iter()
+                .filter(|(j, _)| **j != keep)
+                .min_by_key(|(_, c)| c.last_used)
+            else {
+                break;
+            };
+            if let Some(c) = self.old_submaps.remove(&oldest) {
+                total -= c.submap.bytes();
+            }
+        }
+    }
+
+    /// Offers a loop closure: keyframe `new` is at `measurement` in keyframe
+    /// `old`'s frame. This is where the scan matcher's verified closures go
+    /// too, so a closure from elsewhere (place recognition) passes the same
+    /// tests: the drift the search window allows, then agreement with the
+    /// other closures of its cluster ([`super::consistency`]). Admitted
+    /// closures are optimised into the graph at once. Returns the offer's
+    /// index in [`MapperStats::offered`], where its fate is kept.
+    pub fn offer_closure(&mut self, old: usize, new: usize, measurement: Pose2) -> usize {
+        let started = std::time::Instant::now();
+        let poses_before = self.graph.nodes.len();
+        let (id, changed) = self.offer_relative(old, new, measurement, f64::NAN);
+        if changed && poses_before > 0 {
+            self.last_pose = self.pose();
+        }
+        self.stats.loop_closure_s += started.elapsed().as_secs_f64();
+        id
+    }
+
+    fn offer_relative(
+        &mut self,
+        old: usize,
+        new: usize,
+        measurement: Pose2,
+        inlier_fraction: f64,
+    ) -> (usize, bool) {
+        let lc = self.opts.loop_closure.unwrap_or_default();
+        let id = self.stats.offered.len();
+        self.stats.offered.push(OfferedClosure {
+            old,
+            new,
+            measurement,
+            status: ClosureStatus::Pending,
+        });
+        let n = self.keyframes.len();
+        let finite = [measurement.x_m, measurement.y_m, measurement.theta_rad]
+            .iter()
+            .all(|v| v.is_finite());
+        if old >= new || new >= n || !finite {
+            return self.reject(id, ClosureRejection::Invalid);
+        }
+        // The drift it claims, against what the search would look for.
+        let here = self.graph.nodes[new].pose;
+        let claimed = compose(self.graph.nodes[old].pose, measurement);
+        let d = relative(here, claimed);
+        let edges: Vec<(usize, usize)> = self.graph.edges.iter().map(|e| (e.from, e.to)).collect();
+        let path_m = loop_closure::uncorrected_path_m(&edges, &self.drift_path_m, new)[old];
+        let window = lc.widened(path_m);
+        // The square window's corner, plus what ICP may add after it.
+        let reach_m = window.window_m * std::f64::consts::SQRT_2 + 3.0 * window.window_step_m;
+        let reach_rad = window.window_rad + 3.0 * window.window_step_rad;
+        if std::env::var_os("ROVER_DEBUG_CLOSURES").is_some() {
+            eprintln!("offer {id}: {old}->{new} d {:.3} m {:.1} deg, reach {:.2} m {:.1} deg, path {path_m:.1}", d.x_m.hypot(d.y_m), d.theta_rad.to_degrees(), reach_m, reach_rad.to_degrees());
+        }
+        if d.x_m.hypot(d.y_m) > reach_m || d.theta_rad.abs() > reach_rad {
+            return self.reject(id, ClosureRejection::OutsideWindow);
+        }
+
+        // A cluster ends when no closure came for `cluster_keyframes`.
+        if let Some(&last) = self.cluster.last() {
+            if new > self.stats.offered[last].new + lc.cluster_keyframes {
+                self.end_cluster();
+            }
+        }
+        let poses: Vec<Pose2> = self.graph.nodes.iter().map(|n| n.pose).collect();
+        let hyp = |o: &OfferedClosure| Hypothesis {
+            old: o.old,
+            new: o.new,
+            measurement: o.measurement,
+        };
+        let this = hyp(&self.stats.offered[id]);
+        let admitted: Vec<usize> = self
+            .cluster
+            .iter()
+            .copied()
+            .filter(|&c| matches!(self.stats.offered[c].status, ClosureStatus::Accepted { .. }))
+            .collect();
+        let mut to_admit = Vec::new();
+        if !admitted.is_empty() {
+            // A confirmed cluster: agree with its latest admitted closures.
+            let agrees = admitted.iter().rev().take(3).all(|&c| {
+                consistency::agree(&this, &hyp(&self.stats.offered[c]), &poses, &self.travelled_m, &lc)
+            });
+            if !agrees {
+                return self.reject(id, ClosureRejection::Inconsistent);
+            }
+            self.cluster.push(id);
+            to_admit.push(id);
+        } else {
+            self.cluster.push(id);
+            let pending: Vec<usize> = self
+                .cluster
+                .iter()
+                .copied()
+                .filter(|&c| self.stats.offered[c].status == ClosureStatus::Pending)
+                .collect();
+            if pending.len() >= lc.min_cluster_size.max(1) {
+                let set: Vec<Hypothesis> = pending.iter().map(|&c| hyp(&self.stats.offered[c])).collect();
+                let best = consistency::largest_consistent_set(&set, &poses, &self.travelled_m, &lc);
+                if best.len() >= lc.min_cluster_size.max(1) {
+                    for (i, &c) in pending.iter().enumerate() {
+                        if best.contains(&i) {
+                            to_admit.push(c);
+                        } else {
+                            self.stats.offered[c].status =
+                                ClosureStatus::Rejected(ClosureRejection::Inconsistent);
+                        }
+                    }
+                }
+            }
+        }
+        if to_admit.is_empty() {
+            return (id, false);
+        }
+        for c in to_admit {
+            let o = self.stats.offered[c];
+            let edge = self.graph.edges.len();
+            self.graph
+                .add_edge(o.old, o.new, o.measurement, self.information());
+            let estimate = compose(self.graph.nodes[o.old].pose, o.measurement);
+            let now = self.graph.nodes[o.new].pose;
+            self.stats.offered[c].status = ClosureStatus::Accepted { edge };
+            self.stats.closures.push(Closure {
+                old: o.old,
+                new: o.new,
+                edge,
+                correction_m: (estimate.x_m - now.x_m).hypot(estimate.y_m - now.y_m),
+                inlier_fraction: if c == id { inlier_fraction } else { f64::NAN },
+                weight: 1.0,
+                offer: c,
+            });
+        }
+        self.optimise();
+        (id, true)
+    }
+
+    fn reject(&mut self, id: usize, why: ClosureRejection) -> (usize, bool) {
+        self.stats.offered[id].status = ClosureStatus::Rejected(why);
+        (id, false)
+    }
+
+    /// Closes the current cluster: what never found agreement is rejected.
+    fn end_cluster(&mut self) {
+        for &c in &self.cluster {
+            if self.stats.offered[c].status == ClosureStatus::Pending {
+                self.stats.offered[c].status =
+                    ClosureStatus::Rejected(ClosureRejection::Unconfirmed);
+            }
+        }
+        self.cluster.clear();
+    }
+
     fn optimise(&mut self) {
         let t = std::time::Instant::now();
         self.graph.optimize(&self.opts.optimize);
-        self.old_submaps.clear();
+        if let Some(kernel) = self.opts.switch_kernel {
+            let switch = self.switch_options(kernel);
+            self.graph.optimize(&switch);
+            for c in &mut self.stats.closures {
+                c.weight = self.graph.edge_weight(c.edge, &switch).unwrap_or(0.0);
+            }
+        }
         self.stats.optimise_s += t.elapsed().as_secs_f64();
         self.stats.optimisations += 1;
+    }
+
+    fn switch_options(&self, kernel: RobustKernel) -> OptimizeOptions {
+        OptimizeOptions {
+            robust_kernel: Some(kernel),
+            robust_edges: RobustEdges::LoopsOnly,
+            ..self.opts.optimize.clone()
+        }
     }
 
     fn rebuild_submap(&mut self) {
@@ -433,8 +761,10 @@ impl Mapper {
         });
     }
 
-    /// Optimises the graph once more when it has loop closures.
+    /// Ends the closure cluster (its unconfirmed closures are rejected) and
+    /// optimises the graph once more when it has loop closures.
     pub fn finish(&mut self) {
+        self.end_cluster();
         if !self.stats.closures.is_empty() {
             self.optimise();
         }

@@ -8,9 +8,11 @@
 //! - [`kdtree`]: nearest neighbours for [`icp`] (point-to-point and point-to-line);
 //! - [`occupancy`]: log-odds ray casting into an [`crate::map::OccupancyGrid`];
 //! - [`loop_closure`]: revisit candidates, correlative search + ICP, acceptance test;
+//! - [`consistency`]: closures accepted only when they agree with each other;
 //! - [`pose_graph`] (with [`se2`], [`g2o`], [`relations`]): the graph and its optimiser;
 //! - [`mapper`]: the orchestrator, [`mapper::Mapper::add_scan`] per scan.
 
+pub mod consistency;
 pub mod g2o;
 pub mod icp;
 pub mod kdtree;

@@ -56,13 +56,27 @@ pub enum Algorithm {
 /// loop closures. `width` is in units of the whitened error (g2o's `delta`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RobustKernel {
-    Huber { width: f64 },
-    Cauchy { width: f64 },
+    Huber {
+        width: f64,
+    },
+    Cauchy {
+        width: f64,
+    },
+    /// Dynamic covariance scaling (Agarwal, Tipaldi, Spinello, Stachniss &
+    /// Burgard, "Robust map optimization using dynamic covariance scaling",
+    /// ICRA 2013): the closed form of switchable constraints (Sünderhauf &
+    /// Protzel, IROS 2012). Each edge's switch `w = min(1, 2Φ/(Φ + s))` is
+    /// the optimum of `w²s + Φ(1 − w)²` for the current error, so an edge
+    /// the rest of the graph disagrees with is switched off (its information
+    /// scaled by `w²`) rather than merely down-weighted. `phi` is Φ, in χ².
+    Dcs {
+        phi: f64,
+    },
 }
 
 impl RobustKernel {
-    /// `(ρ(s), ρ'(s))`.
-    fn eval(self, s: f64) -> (f64, f64) {
+    /// `(ρ(s), ρ'(s))`; ρ' is the weight on the edge's information.
+    pub fn eval(self, s: f64) -> (f64, f64) {
         match self {
             RobustKernel::Huber { width } => {
                 let d2 = width * width;
@@ -77,6 +91,42 @@ impl RobustKernel {
                 let c2 = width * width;
                 (c2 * (s / c2).ln_1p(), 1.0 / (1.0 + s / c2))
             }
+            RobustKernel::Dcs { phi } => {
+                let w = dcs_switch(phi, s);
+                // By the envelope theorem, dρ/ds = w² at the optimal switch.
+                (w * w * s + phi * (1.0 - w).powi(2), w * w)
+            }
+        }
+    }
+}
+
+/// DCS's switch value `min(1, 2Φ/(Φ + s))` for an edge of squared error `s`.
+pub fn dcs_switch(phi: f64, s: f64) -> f64 {
+    if s <= phi {
+        1.0
+    } else {
+        (2.0 * phi / (phi + s)).min(1.0)
+    }
+}
+
+/// Which edges the robust kernel applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RobustEdges {
+    /// Every edge (g2o's behaviour with a kernel set on all edges).
+    #[default]
+    All,
+    /// Only edges between nodes whose indices are not consecutive: in a
+    /// SLAM graph built in order these are the loop closures, while the
+    /// odometry chain stays a plain least-squares term (as in DCS's and
+    /// switchable constraints' papers, where only loop edges get switches).
+    LoopsOnly,
+}
+
+impl RobustEdges {
+    fn applies(self, e: &Edge) -> bool {
+        match self {
+            RobustEdges::All => true,
+            RobustEdges::LoopsOnly => e.from.abs_diff(e.to) != 1,
         }
     }
 }
@@ -107,6 +157,8 @@ pub struct OptimizeOptions {
     /// LM: rejected steps tried before giving up on an iteration.
     pub lm_max_rejections: usize,
     pub robust_kernel: Option<RobustKernel>,
+    /// Which edges `robust_kernel` applies to.
+    pub robust_edges: RobustEdges,
     pub retraction: Retraction,
 }
 
@@ -131,6 +183,7 @@ impl Default for OptimizeOptions {
             lm_lambda_factor: 10.0,
             lm_max_rejections: 10,
             robust_kernel: None,
+            robust_edges: RobustEdges::All,
             retraction: Retraction::Exponential,
         }
     }
@@ -236,16 +289,38 @@ impl PoseGraph {
     }
 
     /// The cost under an optional robust kernel.
-    fn cost(&self, kernel: Option<RobustKernel>) -> f64 {
+    fn cost(&self, kernel: Option<RobustKernel>, on: RobustEdges) -> f64 {
         self.edges
             .iter()
             .filter(|e| self.usable(e))
             .map(|e| {
-                let err = edge_error(self.nodes[e.from].pose, self.nodes[e.to].pose, e);
-                let s = (err.transpose() * info(e) * err)[0];
-                kernel.map_or(s, |k| k.eval(s).0)
+                let s = self.edge_chi2(e);
+                match kernel {
+                    Some(k) if on.applies(e) => k.eval(s).0,
+                    _ => s,
+                }
             })
             .sum()
+    }
+
+    /// One edge's `eᵀΩe` at the current poses (0 for an unusable edge).
+    fn edge_chi2(&self, e: &Edge) -> f64 {
+        if !self.usable(e) {
+            return 0.0;
+        }
+        let err = edge_error(self.nodes[e.from].pose, self.nodes[e.to].pose, e);
+        (err.transpose() * info(e) * err)[0]
+    }
+
+    /// The weight `opts`' robust kernel puts on edge `k`'s information at
+    /// the current poses: 1 for a plain edge, near 0 for one the optimiser
+    /// switched off. `None` for a missing or unusable edge.
+    pub fn edge_weight(&self, k: usize, opts: &OptimizeOptions) -> Option<f64> {
+        let e = self.edges.get(k).filter(|e| self.usable(e))?;
+        Some(match opts.robust_kernel {
+            Some(kernel) if opts.robust_edges.applies(e) => kernel.eval(self.edge_chi2(e)).1,
+            _ => 1.0,
+        })
     }
 
     /// Minimises the χ² (or the robust cost) over the free nodes' poses.
@@ -254,7 +329,7 @@ impl PoseGraph {
         let mut report = OptimizeReport {
             initial_chi2,
             final_chi2: initial_chi2,
-            final_cost: self.cost(opts.robust_kernel),
+            final_cost: self.cost(opts.robust_kernel, opts.robust_edges),
             iterations: 0,
             converged: false,
             stop: StopReason::Empty,
@@ -273,7 +348,7 @@ impl PoseGraph {
         for iteration in 0..opts.max_iterations {
             report.iterations = iteration + 1;
             // 1. Linearise every edge at the current poses: H Δ = -b.
-            system.linearize(self, opts.robust_kernel);
+            system.linearize(self, opts.robust_kernel, opts.robust_edges);
             if opts.algorithm == Algorithm::LevenbergMarquardt && iteration == 0 {
                 // 2. The first damping; a floor, so that a rejected step can always raise it.
                 lambda_min = (1e-15 * system.max_diagonal()).max(1e-300);
@@ -298,7 +373,7 @@ impl PoseGraph {
                     continue;
                 };
                 let saved = self.apply(&system, &step);
-                let new_cost = self.cost(opts.robust_kernel);
+                let new_cost = self.cost(opts.robust_kernel, opts.robust_edges);
                 if opts.algorithm == Algorithm::GaussNewton {
                     accepted = Some((new_cost, step));
                     break;
@@ -506,7 +581,7 @@ impl LinearSystem {
         })
     }
 
-    fn linearize(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>) {
+    fn linearize(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) {
         self.diag.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.off.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.rhs.iter_mut().for_each(|v| *v = Vector3::zeros());
@@ -522,7 +597,7 @@ impl LinearSystem {
                 jj *= frame_rotation(xj.theta_rad);
             }
             let mut omega = info(e);
-            if let Some(kernel) = kernel {
+            if let Some(kernel) = kernel.filter(|_| on.applies(e)) {
                 let s = (err.transpose() * omega * err)[0];
                 omega *= kernel.eval(s).1;
             }
