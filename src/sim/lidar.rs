@@ -102,6 +102,23 @@ impl Lidar {
     /// The newest scan, once.
     pub fn take(&mut self, scene: &Scene) -> Option<LaserScan> {
         let snap = self.latest.take()?;
+        Some(self.cast(scene, &snap))
+    }
+
+    /// Scan number `index` as it would be taken from `pose` at `stamp_s`
+    /// (the schedule is left alone).
+    pub fn scan_at(&self, scene: &Scene, index: u64, stamp_s: f64, pose: Pose2) -> LaserScan {
+        self.cast(
+            scene,
+            &Snapshot {
+                index,
+                stamp_s,
+                pose,
+            },
+        )
+    }
+
+    fn cast(&self, scene: &Scene, snap: &Snapshot) -> LaserScan {
         let pose = snap.pose;
         let (sin, cos) = pose.theta_rad.sin_cos();
         let origin = (
@@ -129,11 +146,11 @@ impl Lidar {
                 }
             })
             .collect();
-        Some(LaserScan {
+        LaserScan {
             stamp_s: snap.stamp_s,
             angle_min_rad: self.angle_min_rad,
             angle_step_rad: self.angle_step_rad,
             ranges_m,
-        })
+        }
     }
 }

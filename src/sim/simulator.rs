@@ -167,6 +167,13 @@ impl Sim {
         Some(camera.labelled(&self.scene, pose, index))
     }
 
+    /// Lidar scan number `index` as it would be taken from `pose` at
+    /// `stamp_s`, with its noise: for tests and tools that need scans along
+    /// a given path. The simulation itself does not move.
+    pub fn scan_from(&self, pose: Pose2, index: u64, stamp_s: f64) -> LaserScan {
+        self.lidar.scan_at(&self.scene, index, stamp_s, pose)
+    }
+
     /// How many pixels, and which box, box `index` (numbered as in
     /// [`LabelledFrame`]) would cover from `pose` with nothing in front of it.
     pub fn footprint(&self, pose: Pose2, index: usize) -> Option<(usize, Option<[u32; 4]>)> {

@@ -116,8 +116,8 @@ impl Default for LoopClosureOptions {
             cluster_keyframes: 20,
             consistency_sigma_m: 0.05,
             consistency_sigma_rad: 1f64.to_radians(),
-            drift_sigma_m_per_m: 0.02,
-            drift_sigma_rad_per_m: 0.5f64.to_radians(),
+            drift_sigma_m_per_m: 0.01,
+            drift_sigma_rad_per_m: 0.25f64.to_radians(),
             consistency_chi2: 11.34,
         }
     }
@@ -292,7 +292,9 @@ impl OldSubmap {
         let field = self
             .field
             .as_ref()
-            .map_or(0, |f| 4 * (f.score.len() + f.pooled.len()));
+            .map_or(0, |f| {
+                4 * (f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>())
+            });
         field + self.target.points.len() * std::mem::size_of::<ScanPoint>() * 2
     }
 }
@@ -301,8 +303,9 @@ impl OldSubmap {
 /// which a point would score under 4e-6 (off the field it scores 0).
 const FIELD_MARGIN_M: f64 = 0.5;
 
-/// Offsets per side of a branch-and-bound block: 4 × 0.1 m steps.
-const BLOCK: i64 = 4;
+/// Levels of the branch and bound above single offsets: the coarsest
+/// blocks are 2^LEVELS = 16 offsets a side (1.6 m at 0.1 m steps).
+const LEVELS: usize = 4;
 
 /// A distance field of target points, as scores: `exp(−d²/2σ²)`.
 struct ScoreField {
@@ -311,12 +314,13 @@ struct ScoreField {
     width: usize,
     height: usize,
     score: Vec<f32>,
-    /// One block's offsets apart (`window_step_m`), in cells.
+    /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
-    /// `pooled[c]` is the best score at `c + (i, j)·step_cells` over
-    /// `i, j < BLOCK`: a bound on any offset of a block. It spans `pad`
-    /// cells more below and left than `score`, where a block may still reach in.
-    pooled: Vec<f32>,
+    /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
+    /// `i, j < 2^h`: a bound on any offset of a block of 2^h × 2^h offsets
+    /// starting at c. Each spans `pad` cells more below and left than
+    /// `score`, where a block may still reach in.
+    levels: Vec<Vec<f32>>,
     pad: i64,
 }
 
@@ -373,7 +377,7 @@ impl ScoreField {
             }
         }
         let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
-        let (pooled, pad) = max_pool(&score, width, height, step_cells);
+        let (levels, pad) = max_pool_levels(&score, width, height, step_cells);
         Some(ScoreField {
             origin,
             resolution_m: res,
@@ -381,7 +385,7 @@ impl ScoreField {
             height,
             score,
             step_cells,
-            pooled,
+            levels,
             pad,
         })
     }
@@ -452,53 +456,65 @@ impl ScoreField {
         )
     }
 
-    /// At least [`Self::score_at`] for every offset of the block from (ox, oy).
-    fn bound_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+    /// At least [`Self::score_at`] for every offset of the level-`level`
+    /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
+    fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(&self.pooled, w, h, cells, ox + self.pad, oy + self.pad)
+        Self::total(
+            &self.levels[level - 1],
+            w,
+            h,
+            cells,
+            ox + self.pad,
+            oy + self.pad,
+        )
     }
 }
 
-/// `score` max-pooled over `BLOCK` × `BLOCK` samples `step` cells apart,
-/// with `pad` = (BLOCK − 1)·step more cells below and left (see
-/// [`ScoreField::pooled`]); separable, a row pass then a column pass.
-fn max_pool(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<f32>, i64) {
-    let pad = (BLOCK - 1) * step;
+/// `score` max-pooled for every level of [`LEVELS`] (see
+/// [`ScoreField::levels`]), each padded by `pad` = (2^LEVELS − 1)·step cells
+/// below and left. Level h is the max of four level-(h − 1) values, its
+/// sub-blocks 2^(h−1)·step cells apart, so each level costs four reads a cell.
+fn max_pool_levels(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<Vec<f32>>, i64) {
+    let pad = ((1 << LEVELS) - 1) * step;
     let (w, h) = (width as i64, height as i64);
     let (pw, ph) = (w + pad, h + pad);
-    let at = |x: i64, y: i64| {
-        if x >= 0 && y >= 0 && x < w && y < h {
-            score[(y * w + x) as usize]
-        } else {
-            0.0
-        }
-    };
-    // Rows: tmp over x in −pad..w, y in 0..h.
-    let mut rows = vec![0.0f32; (pw * h) as usize];
+    // Level 0, padded: `score` itself.
+    let mut below = vec![0.0f32; (pw * ph) as usize];
     for y in 0..h {
-        for x in -pad..w {
-            let m = (0..BLOCK).map(|i| at(x + i * step, y)).fold(0.0, f32::max);
-            rows[(y * pw + x + pad) as usize] = m;
-        }
+        let row = (y * w) as usize;
+        let to = ((y + pad) * pw + pad) as usize;
+        below[to..to + width].copy_from_slice(&score[row..row + width]);
     }
-    let row_at = |x: i64, y: i64| {
-        if y >= 0 && y < h {
-            rows[(y * pw + x) as usize]
-        } else {
-            0.0
+    let mut levels = Vec::with_capacity(LEVELS);
+    for level in 1..=LEVELS {
+        let s = (1i64 << (level - 1)) * step;
+        let at = |m: &[f32], x: i64, y: i64| {
+            if x < pw && y < ph {
+                m[(y * pw + x) as usize]
+            } else {
+                0.0
+            }
+        };
+        let mut next = vec![0.0f32; (pw * ph) as usize];
+        for y in 0..ph {
+            for x in 0..pw {
+                next[(y * pw + x) as usize] = at(&below, x, y)
+                    .max(at(&below, x + s, y))
+                    .max(at(&below, x, y + s))
+                    .max(at(&below, x + s, y + s));
+            }
         }
-    };
-    let mut pooled = vec![0.0f32; (pw * ph) as usize];
-    for y in -pad..h {
-        for x in 0..pw {
-            let m = (0..BLOCK)
-                .map(|j| row_at(x, y + j * step))
-                .fold(0.0, f32::max);
-            pooled[((y + pad) * pw + x) as usize] = m;
-        }
+        levels.push(std::mem::replace(&mut below, next));
     }
-    (pooled, pad)
+    // `levels` holds levels 0..LEVELS − 1: shift out level 0, keep the last.
+    levels.remove(0);
+    levels.push(below);
+    (levels, pad)
 }
+
+pub static TMP_EXPANDED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+pub static TMP_SEARCH_NS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Coarse-to-fine check that the new keyframe's points (robot frame) fit
 /// the old submap (map frame, current estimates) near `guess`.
@@ -513,7 +529,9 @@ pub fn verify(
     }
     // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
+    let t0 = std::time::Instant::now();
     let start = correlative_search(field, new_points, guess, opts);
+    TMP_SEARCH_NS.fetch_add(t0.elapsed().as_nanos() as u64, std::sync::atomic::Ordering::Relaxed);
 
     // Step 3: refine with point-to-line ICP, wide then tight.
     let target = &old.target;
@@ -530,6 +548,9 @@ pub fn verify(
     let r = icp::align(new_points, target, r.pose, &fine).ok_or(Rejection::IcpFailed)?;
 
     // Step 4: the acceptance test.
+    if std::env::var_os("ROVER_TMP").is_some() {
+        eprintln!("icp: inl {:.3} rms {:.3} cons {:.3}", r.inlier_fraction, r.rms_m, r.min_constraint);
+    }
     if r.inlier_fraction < opts.min_inlier_fraction {
         return Err(Rejection::FewInliers);
     }
@@ -547,10 +568,13 @@ pub fn verify(
 }
 
 /// The best pose of the window around `guess` for `new_points` (robot
-/// frame) on `field`, on at most `max_search_points` of them, by branch
-/// and bound: every block of offsets (each rotation) gets its pooled
-/// bound, and blocks are searched best bound first until no bound beats
-/// the best score. Ties go to the smaller correction.
+/// frame) on `field`, on at most `max_search_points` of them, by
+/// multi-level branch and bound (Hess, Kohler, Rapp & Andor, ICRA 2016):
+/// the window is cut into blocks of 2^[`LEVELS`] offsets a side (each
+/// rotation), each bounded by its pooled level; a block is split into its
+/// four sub-blocks, best bound first, depth first, and any block whose
+/// bound does not beat the best score so far is dropped. The answer is the
+/// exhaustive search's; ties go to the smaller correction.
 fn correlative_search(
     field: &ScoreField,
     new_points: &[ScanPoint],
@@ -567,30 +591,53 @@ fn correlative_search(
             field.cells_of(new_points.iter().step_by(stride), guess, theta)
         })
         .collect();
-    let mut blocks: Vec<(f32, i64, i64, i64)> = Vec::new();
+    // (bound, level, kt, kx, ky): a block of 2^level offsets a side from (kx, ky).
+    let top = 1i64 << LEVELS;
+    let mut blocks: Vec<(f32, usize, i64, i64, i64)> = Vec::new();
     for (t, cells) in rotated.iter().enumerate() {
-        for ky in (-reach..=reach).step_by(BLOCK as usize) {
-            for kx in (-reach..=reach).step_by(BLOCK as usize) {
-                let bound = field.bound_at(cells, kx * cells_step, ky * cells_step);
-                blocks.push((bound, t as i64 - turns, kx, ky));
+        for ky in (-reach..=reach).step_by(top as usize) {
+            for kx in (-reach..=reach).step_by(top as usize) {
+                let bound = field.bound_at(LEVELS, cells, kx * cells_step, ky * cells_step);
+                blocks.push((bound, LEVELS, t as i64 - turns, kx, ky));
             }
         }
     }
-    blocks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // Best bound last: the stack pops it first.
+    blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best = (f64::NEG_INFINITY, guess);
-    for &(bound, kt, kx0, ky0) in &blocks {
+    let mut children = Vec::with_capacity(4);
+    while let Some((bound, level, kt, kx0, ky0)) = blocks.pop() {
         if f64::from(bound) <= best.0 {
-            break;
+            continue;
         }
         let cells = &rotated[(kt + turns) as usize];
-        for ky in ky0..(ky0 + BLOCK).min(reach + 1) {
-            for kx in kx0..(kx0 + BLOCK).min(reach + 1) {
-                let scored = field.offset_score(cells, guess, opts, [kx, ky, kt]);
-                if scored.0 > best.0 {
-                    best = scored;
-                }
+        if level == 0 {
+            let scored = field.offset_score(cells, guess, opts, [kx0, ky0, kt]);
+            if scored.0 > best.0 {
+                best = scored;
+            }
+            continue;
+        }
+        let half = 1i64 << (level - 1);
+        children.clear();
+        for (dx, dy) in [(0, 0), (half, 0), (0, half), (half, half)] {
+            let (kx, ky) = (kx0 + dx, ky0 + dy);
+            if kx > reach || ky > reach {
+                continue;
+            }
+            let (ox, oy) = (kx * cells_step, ky * cells_step);
+            TMP_EXPANDED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let b = if level == 1 {
+                field.score_at(cells, ox, oy)
+            } else {
+                field.bound_at(level - 1, cells, ox, oy)
+            };
+            if f64::from(b) > best.0 {
+                children.push((b, level - 1, kt, kx, ky));
             }
         }
+        children.sort_by(|a, b| a.0.total_cmp(&b.0));
+        blocks.extend_from_slice(&children);
     }
     best.1
 }

@@ -206,6 +206,10 @@ pub struct MapperStats {
     /// Old keyframes' submaps built for the correlative search (each is
     /// reused until an optimisation bends its neighbourhood).
     pub submaps_built: usize,
+    /// Of `loop_closure_s`: building old submaps, and verifying (correlative
+    /// search + ICP) against them.
+    pub submap_s: f64,
+    pub verify_s: f64,
 }
 
 impl MapperStats {
@@ -440,13 +444,17 @@ impl Mapper {
         for j in found {
             report.closures_tried += 1;
             self.stats.closures_tried += 1;
+            let t = std::time::Instant::now();
             self.old_submap(j, k, &poses, lc);
+            self.stats.submap_s += t.elapsed().as_secs_f64();
             let old = &self.old_submaps[&j].submap;
             let window = lc.widened(uncorrected[j]);
             // The search runs in keyframe j's frame, where its submap is,
             // so the verified pose is the closure's measurement.
             let guess = relative(poses[j], poses[k]);
+            let t = std::time::Instant::now();
             let verified = loop_closure::verify(&self.keyframes[k].features, guess, old, &window);
+            self.stats.verify_s += t.elapsed().as_secs_f64();
             match verified {
                 Ok(v) => {
                     let (id, graph_changed) =
@@ -622,8 +630,8 @@ impl Mapper {
             .collect();
         let mut to_admit = Vec::new();
         if !admitted.is_empty() {
-            // A confirmed cluster: agree with its latest admitted closures.
-            let agrees = admitted.iter().rev().take(3).all(|&c| {
+            // A confirmed cluster: agree with every closure admitted from it.
+            let agrees = admitted.iter().all(|&c| {
                 consistency::agree(&this, &hyp(&self.stats.offered[c]), &poses, &self.travelled_m, &lc)
             });
             if !agrees {

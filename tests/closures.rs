@@ -1,0 +1,203 @@
+//! Wrong loop closures must not bend the map: SLAM on scans the simulator
+//! casts along a double lap of the plant's and the seed room's floor, with
+//! look-alike closures injected through `Mapper::offer_closure`: each claims
+//! the robot is 0.4-0.9 m and up to 8° from where it really is, inside the
+//! closure search window, so only the verification can tell.
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use rover::map::Map;
+use rover::profile::RobotProfile;
+use rover::robot::Pose2;
+use rover::sim::{Sim, SimOptions};
+use rover::slam::mapper::{ClosureStatus, Mapper, MapperOptions};
+use rover::slam::se2::{compose, relative};
+use rover::world::World;
+use std::path::Path;
+
+/// Scans every 0.1 m and every 10° of turn along `corners`, twice round.
+fn lap(corners: &[(f64, f64)]) -> Vec<Pose2> {
+    let mut out = Vec::new();
+    let n = corners.len();
+    for i in 0..2 * n {
+        let (a, b) = (corners[i % n], corners[(i + 1) % n]);
+        let heading = (b.1 - a.1).atan2(b.0 - a.0);
+        if let Some(last) = out.last().copied() {
+            let last: Pose2 = last;
+            let turn = rover::slam::se2::wrap(heading - last.theta_rad);
+            let steps = (turn.abs() / 10f64.to_radians()).ceil() as usize;
+            for s in 1..=steps {
+                out.push(Pose2 {
+                    theta_rad: last.theta_rad + turn * s as f64 / steps as f64,
+                    ..last
+                });
+            }
+        }
+        let len = (b.0 - a.0).hypot(b.1 - a.1);
+        let steps = (len / 0.1).ceil() as usize;
+        for s in 0..steps {
+            let t = s as f64 / steps as f64;
+            out.push(Pose2 {
+                x_m: a.0 + t * (b.0 - a.0),
+                y_m: a.1 + t * (b.1 - a.1),
+                theta_rad: heading,
+            });
+        }
+    }
+    out
+}
+
+struct Run {
+    max_error_m: f64,
+    injected: usize,
+    injected_accepted: usize,
+    closures: usize,
+}
+
+/// SLAM along `truth` in `world_file`; `inject` wrong closures, spread over
+/// the second lap; `unchecked` turns verification and the robust back end off.
+fn run(world_file: &str, truth: &[Pose2], inject: usize, unchecked: bool) -> Run {
+    let world_file = Path::new(env!("CARGO_MANIFEST_DIR")).join(world_file);
+    let world = World::load(&world_file).expect("the world loads");
+    let layout = Map::load(&world.layout_path(&world_file)).expect("the layout loads");
+    let options = SimOptions {
+        seed: Some(5),
+        start_pose: Some(truth[0]),
+        camera_enabled: false,
+        ..SimOptions::default()
+    };
+    let sim = Sim::new(&world, &layout, &RobotProfile::default(), options).expect("a sim");
+    let mut opts = MapperOptions::default();
+    if std::env::var_os("TMP_NOLC").is_some() {
+        opts.loop_closure = None;
+    }
+    if unchecked {
+        opts.switch_kernel = None;
+        if let Some(lc) = opts.loop_closure.as_mut() {
+            lc.min_cluster_size = 1;
+            lc.consistency_chi2 = f64::INFINITY;
+        }
+    }
+    let mut mapper = Mapper::new(opts);
+    // Odometry: 1 % short on turns, 1 cm and 0.3° of noise a step.
+    let mut rng = StdRng::seed_from_u64(23);
+    let slip = Normal::new(0.0, 0.01).unwrap();
+    let mut odom = truth[0];
+    // The scan index and path length at each keyframe.
+    let mut keyframes: Vec<(usize, f64)> = Vec::new();
+    let mut path_m = 0.0;
+    let second_lap = truth.len() / 2;
+    let every = (second_lap / (inject + 1)).max(1);
+    let mut offers = Vec::new();
+    let mut pending = false;
+    for (i, &t) in truth.iter().enumerate() {
+        if i > 0 {
+            let mut d = relative(truth[i - 1], t);
+            path_m += d.x_m.hypot(d.y_m);
+            d.theta_rad *= 0.99;
+            d.x_m += slip.sample(&mut rng);
+            d.theta_rad += 0.5 * slip.sample(&mut rng);
+            odom = compose(odom, d);
+        }
+        let scan = sim.scan_from(t, i as u64, 0.1 * i as f64);
+        let report = mapper.add_scan(Some(odom), &scan);
+        if report.keyframe {
+            keyframes.push((i, path_m));
+        }
+        if i >= second_lap && (i - second_lap) % every == every / 2 {
+            pending = true;
+        }
+        if pending && offers.len() < inject && report.keyframe {
+            pending = false;
+            let new = keyframes.len() - 1;
+            // An old keyframe at least 10 m of path back, and a claim that
+            // moves the new one 0.4-0.9 m and up to 8° off the truth.
+            let old = keyframes
+                .iter()
+                .rposition(|&(_, p)| path_m - p >= 10.0 + rng.random_range(0.0..5.0))
+                .expect("an old keyframe");
+            let (r, a) = (rng.random_range(0.4..0.9), rng.random_range(-3.2..3.2));
+            let off = Pose2 {
+                x_m: r * f64::cos(a),
+                y_m: r * f64::sin(a),
+                theta_rad: rng.random_range(-8f64..8.0).to_radians(),
+            };
+            let claim = compose(relative(truth[keyframes[old].0], t), off);
+            offers.push(mapper.offer_closure(old, new, claim));
+        }
+    }
+    mapper.finish();
+    let est = mapper.trajectory();
+    let max_error_m = est
+        .iter()
+        .zip(truth)
+        .map(|(e, t)| (e.x_m - t.x_m).hypot(e.y_m - t.y_m))
+        .fold(0.0, f64::max);
+    let injected_accepted = offers
+        .iter()
+        .filter(|&&o| matches!(mapper.stats.offered[o].status, ClosureStatus::Accepted { .. }))
+        .count();
+    Run {
+        max_error_m,
+        injected: offers.len(),
+        injected_accepted,
+        closures: mapper.stats.closures.len() - injected_accepted,
+    }
+}
+
+fn check(name: &str, world_file: &str, corners: &[(f64, f64)]) {
+    let truth = lap(corners);
+    let n = 10;
+    let clean = run(world_file, &truth, 0, false);
+    let wrong = run(world_file, &truth, n, false);
+    let unchecked = run(world_file, &truth, n, true);
+    eprintln!(
+        "{name}: {} scans; without injected closures max error {:.3} m ({} closures); \
+         {} injected: {} accepted, max error {:.3} m ({} right closures); \
+         unchecked: {} accepted, max error {:.3} m",
+        truth.len(),
+        clean.max_error_m,
+        clean.closures,
+        wrong.injected,
+        wrong.injected_accepted,
+        wrong.max_error_m,
+        wrong.closures,
+        unchecked.injected_accepted,
+        unchecked.max_error_m,
+    );
+    assert_eq!(wrong.injected, n);
+    assert_eq!(wrong.injected_accepted, 0, "{name}: wrong closures accepted");
+    assert!(clean.max_error_m < 0.3, "{name}: {}", clean.max_error_m);
+    assert!(
+        wrong.max_error_m <= clean.max_error_m + 0.05,
+        "{name}: {} m with wrong closures, {} m without",
+        wrong.max_error_m,
+        clean.max_error_m
+    );
+    // The injected closures are harmful when let in: the test can fail.
+    assert!(unchecked.injected_accepted > 0);
+    assert!(
+        unchecked.max_error_m > wrong.max_error_m + 0.1,
+        "{name}: unchecked {} m",
+        unchecked.max_error_m
+    );
+}
+
+#[test]
+fn wrong_closures_are_rejected_in_the_plant() {
+    check(
+        "plant",
+        "maps/plant.world.yaml",
+        &[(1.0, 1.0), (7.5, 1.0), (7.5, 5.5), (1.0, 5.5)],
+    );
+}
+
+#[test]
+fn wrong_closures_are_rejected_in_the_seed_room() {
+    check(
+        "seed room",
+        "maps/seed-room.world.yaml",
+        &[(1.2, 1.0), (8.2, 1.0), (8.2, 6.6), (6.8, 8.8), (1.2, 8.8)],
+    );
+}
