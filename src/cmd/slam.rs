@@ -59,17 +59,6 @@ pub fn options_for(log: &Log, prior: MotionPrior) -> MapperOptions {
             opts.preprocess.max_range_m = 3.5;
         }
     }
-    // TMP experiment knobs
-    let envf = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let Some(phi) = envf("TMP_PHI") {
-        opts.switch_kernel = if phi > 0.0 { Some(crate::slam::pose_graph::RobustKernel::Dcs { phi }) } else { None };
-    }
-    if let Some(lc) = opts.loop_closure.as_mut() {
-        if let Some(v) = envf("TMP_MINC") { lc.min_cluster_size = v as usize; }
-        if let Some(v) = envf("TMP_CHI2") { lc.consistency_chi2 = v; }
-        if let Some(v) = envf("TMP_CSIG") { lc.consistency_sigma_m = v; }
-        if let Some(v) = envf("TMP_DRIFT") { lc.drift_sigma_m_per_m = v; }
-    }
     if !log.has_odometry && prior == MotionPrior::Odometry {
         opts.prior = MotionPrior::ConstantVelocity;
     } else {
@@ -390,7 +379,11 @@ pub fn run_log(args: SlamArgs) -> Outcome {
         println!(
             "  loop closure {:.3} s, {:.0} % of SLAM (submaps {:.3} s, verify {:.3} s, optimise {:.3} s)\n  time: SLAM {:.3} s ({per_scan_ms:.3} ms/scan), map {:.3} s; log {duration_s:.1} s: {speed:.0}x real time",
             st.loop_closure_s,
-            if r.slam_s > 0.0 { 100.0 * st.loop_closure_s / r.slam_s } else { 0.0 },
+            if r.slam_s > 0.0 {
+                100.0 * st.loop_closure_s / r.slam_s
+            } else {
+                0.0
+            },
             st.submap_s,
             st.verify_s,
             st.optimise_s,
@@ -398,9 +391,7 @@ pub fn run_log(args: SlamArgs) -> Outcome {
             r.map_s
         );
         println!(
-            "  TMP search {:.3} s expanded {}\n  map {} x {} cells at {} m ({:.1} x {:.1} m)",
-            crate::slam::loop_closure::TMP_SEARCH_NS.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9,
-            crate::slam::loop_closure::TMP_EXPANDED.load(std::sync::atomic::Ordering::Relaxed),
+            "  map {} x {} cells at {} m ({:.1} x {:.1} m)",
             r.grid.width,
             r.grid.height,
             r.grid.resolution_m,

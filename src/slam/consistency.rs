@@ -50,7 +50,8 @@ pub fn pair_chi2(
     let path_m = (travelled_m[a.new] - travelled_m[b.new]).abs()
         + (travelled_m[a.old] - travelled_m[b.old]).abs();
     // Two closures' noise plus the drift of the two chains, in quadrature.
-    let var_m = 2.0 * opts.consistency_sigma_m.powi(2) + (opts.drift_sigma_m_per_m * path_m).powi(2);
+    let var_m =
+        2.0 * opts.consistency_sigma_m.powi(2) + (opts.drift_sigma_m_per_m * path_m).powi(2);
     let var_rad =
         2.0 * opts.consistency_sigma_rad.powi(2) + (opts.drift_sigma_rad_per_m * path_m).powi(2);
     let chi2 = (round.x_m.powi(2) + round.y_m.powi(2)) / var_m + round.theta_rad.powi(2) / var_rad;
@@ -123,7 +124,11 @@ mod tests {
     use super::*;
 
     fn pose(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
-        Pose2 { x_m, y_m, theta_rad }
+        Pose2 {
+            x_m,
+            y_m,
+            theta_rad,
+        }
     }
 
     #[test]
@@ -131,7 +136,9 @@ mod tests {
         // Keyframes along x, 0.5 m apart; the robot comes back along the
         // same line: keyframe 20 + i is truly at keyframe i's place, but
         // the chain has drifted 0.6 m in y by then.
-        let mut poses: Vec<Pose2> = (0..20).map(|i| pose(0.5 * f64::from(i), 0.0, 0.0)).collect();
+        let mut poses: Vec<Pose2> = (0..20)
+            .map(|i| pose(0.5 * f64::from(i), 0.0, 0.0))
+            .collect();
         poses.extend((0..20).map(|i| pose(0.5 * f64::from(i), 0.6, 0.0)));
         let travelled: Vec<f64> = (0..40).map(|i| 0.5 * f64::from(i)).collect();
         let opts = LoopClosureOptions::default();

@@ -112,11 +112,11 @@ impl Default for LoopClosureOptions {
             cooldown_keyframes: 3,
             every_keyframes: 1,
             max_search_points: 100,
-            min_cluster_size: 2,
+            min_cluster_size: 3,
             cluster_keyframes: 20,
-            consistency_sigma_m: 0.05,
+            consistency_sigma_m: 0.03,
             consistency_sigma_rad: 1f64.to_radians(),
-            drift_sigma_m_per_m: 0.01,
+            drift_sigma_m_per_m: 0.005,
             drift_sigma_rad_per_m: 0.25f64.to_radians(),
             consistency_chi2: 11.34,
         }
@@ -289,12 +289,9 @@ impl OldSubmap {
 
     /// Approximate heap size, bytes (the mapper bounds its cache by it).
     pub fn bytes(&self) -> usize {
-        let field = self
-            .field
-            .as_ref()
-            .map_or(0, |f| {
-                4 * (f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>())
-            });
+        let field = self.field.as_ref().map_or(0, |f| {
+            4 * (f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>())
+        });
         field + self.target.points.len() * std::mem::size_of::<ScanPoint>() * 2
     }
 }
@@ -513,9 +510,6 @@ fn max_pool_levels(score: &[f32], width: usize, height: usize, step: i64) -> (Ve
     (levels, pad)
 }
 
-pub static TMP_EXPANDED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-pub static TMP_SEARCH_NS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-
 /// Coarse-to-fine check that the new keyframe's points (robot frame) fit
 /// the old submap (map frame, current estimates) near `guess`.
 pub fn verify(
@@ -529,9 +523,7 @@ pub fn verify(
     }
     // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
-    let t0 = std::time::Instant::now();
     let start = correlative_search(field, new_points, guess, opts);
-    TMP_SEARCH_NS.fetch_add(t0.elapsed().as_nanos() as u64, std::sync::atomic::Ordering::Relaxed);
 
     // Step 3: refine with point-to-line ICP, wide then tight.
     let target = &old.target;
@@ -548,9 +540,6 @@ pub fn verify(
     let r = icp::align(new_points, target, r.pose, &fine).ok_or(Rejection::IcpFailed)?;
 
     // Step 4: the acceptance test.
-    if std::env::var_os("ROVER_TMP").is_some() {
-        eprintln!("icp: inl {:.3} rms {:.3} cons {:.3}", r.inlier_fraction, r.rms_m, r.min_constraint);
-    }
     if r.inlier_fraction < opts.min_inlier_fraction {
         return Err(Rejection::FewInliers);
     }
@@ -626,7 +615,6 @@ fn correlative_search(
                 continue;
             }
             let (ox, oy) = (kx * cells_step, ky * cells_step);
-            TMP_EXPANDED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let b = if level == 1 {
                 field.score_at(cells, ox, oy)
             } else {

@@ -168,7 +168,9 @@ pub enum ClosureStatus {
     /// Waiting for another closure of its cluster to agree with it.
     Pending,
     /// In the graph as edge `edge` (its weight is in [`Closure::weight`]).
-    Accepted { edge: usize },
+    Accepted {
+        edge: usize,
+    },
     Rejected(ClosureRejection),
 }
 
@@ -486,13 +488,7 @@ impl Mapper {
 
     /// Makes sure `old_submaps[j]` is keyframe `j`'s submap (its neighbours'
     /// points in its frame): kept while its neighbourhood is not bent.
-    fn old_submap(
-        &mut self,
-        j: usize,
-        k: usize,
-        poses: &[Pose2],
-        lc: &LoopClosureOptions,
-    ) {
+    fn old_submap(&mut self, j: usize, k: usize, poses: &[Pose2], lc: &LoopClosureOptions) {
         self.submap_clock += 1;
         // Keyframes around the old one, but none less than half the
         // closure's path length behind the new one.
@@ -506,15 +502,18 @@ impl Mapper {
             c.members.len() == members.len()
                 && c.members.iter().zip(&members).all(|(a, b)| {
                     let d = relative(a.1, b.1);
-                    a.0 == b.0
-                        && d.x_m.hypot(d.y_m) <= STALE_M
-                        && d.theta_rad.abs() <= STALE_RAD
+                    a.0 == b.0 && d.x_m.hypot(d.y_m) <= STALE_M && d.theta_rad.abs() <= STALE_RAD
                 })
         });
         if !fresh {
             let points: Vec<ScanPoint> = members
                 .iter()
-                .flat_map(|&(i, p)| self.keyframes[i].features.iter().map(move |f| f.transformed(p)))
+                .flat_map(|&(i, p)| {
+                    self.keyframes[i]
+                        .features
+                        .iter()
+                        .map(move |f| f.transformed(p))
+                })
                 .collect();
             let submap = OldSubmap::new(points, lc);
             self.stats.submaps_built += 1;
@@ -602,9 +601,6 @@ impl Mapper {
         // The square window's corner, plus what ICP may add after it.
         let reach_m = window.window_m * std::f64::consts::SQRT_2 + 3.0 * window.window_step_m;
         let reach_rad = window.window_rad + 3.0 * window.window_step_rad;
-        if std::env::var_os("ROVER_DEBUG_CLOSURES").is_some() {
-            eprintln!("offer {id}: {old}->{new} d {:.3} m {:.1} deg, reach {:.2} m {:.1} deg, path {path_m:.1}", d.x_m.hypot(d.y_m), d.theta_rad.to_degrees(), reach_m, reach_rad.to_degrees());
-        }
         if d.x_m.hypot(d.y_m) > reach_m || d.theta_rad.abs() > reach_rad {
             return self.reject(id, ClosureRejection::OutsideWindow);
         }
@@ -632,7 +628,13 @@ impl Mapper {
         if !admitted.is_empty() {
             // A confirmed cluster: agree with every closure admitted from it.
             let agrees = admitted.iter().all(|&c| {
-                consistency::agree(&this, &hyp(&self.stats.offered[c]), &poses, &self.travelled_m, &lc)
+                consistency::agree(
+                    &this,
+                    &hyp(&self.stats.offered[c]),
+                    &poses,
+                    &self.travelled_m,
+                    &lc,
+                )
             });
             if !agrees {
                 return self.reject(id, ClosureRejection::Inconsistent);
@@ -648,8 +650,12 @@ impl Mapper {
                 .filter(|&c| self.stats.offered[c].status == ClosureStatus::Pending)
                 .collect();
             if pending.len() >= lc.min_cluster_size.max(1) {
-                let set: Vec<Hypothesis> = pending.iter().map(|&c| hyp(&self.stats.offered[c])).collect();
-                let best = consistency::largest_consistent_set(&set, &poses, &self.travelled_m, &lc);
+                let set: Vec<Hypothesis> = pending
+                    .iter()
+                    .map(|&c| hyp(&self.stats.offered[c]))
+                    .collect();
+                let best =
+                    consistency::largest_consistent_set(&set, &poses, &self.travelled_m, &lc);
                 if best.len() >= lc.min_cluster_size.max(1) {
                     for (i, &c) in pending.iter().enumerate() {
                         if best.contains(&i) {
