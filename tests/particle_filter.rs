@@ -371,6 +371,9 @@ fn kld_sampling_shrinks_a_tight_set_and_keeps_a_spread_one() {
     );
 }
 
+/// How far `march_scan`'s beams reach: the seed's 3.5 m.
+const MARCH_RANGE_M: f64 = 3.5;
+
 /// A perfect scan of `g` from `pose` by marching rays, as lidar points in
 /// the robot frame (no mount offset).
 fn march_scan(g: &OccupancyGrid, pose: Pose2, beams: usize) -> Vec<(f64, f64)> {
@@ -378,7 +381,7 @@ fn march_scan(g: &OccupancyGrid, pose: Pose2, beams: usize) -> Vec<(f64, f64)> {
         .filter_map(|i| {
             let a = i as f64 * std::f64::consts::TAU / beams as f64;
             let mut r = 0.05;
-            while r < 3.5 {
+            while r < MARCH_RANGE_M {
                 let (x, y) = (
                     pose.x_m + r * (pose.theta_rad + a).cos(),
                     pose.y_m + r * (pose.theta_rad + a).sin(),
@@ -420,7 +423,12 @@ fn the_template_locator_proposes_the_true_pose() {
 #[test]
 fn the_filter_tracks_a_known_start_and_skips_bad_input() {
     let g = small_room();
-    let mut pf = ParticleFilter::new(&g, ParticleFilterParams::default(), 11);
+    // march_scan's beams reach 3.5 m: the filter's range limit with them.
+    let params = ParticleFilterParams {
+        z_max_m: MARCH_RANGE_M,
+        ..ParticleFilterParams::default()
+    };
+    let mut pf = ParticleFilter::new(&g, params, 11);
     let truth = Pose2 {
         x_m: 2.0,
         y_m: 1.5,
@@ -871,23 +879,22 @@ fn global_localization_success_rate_over_50_random_starts() {
             .unwrap_or(default)
     };
     let poses = var("ROVER_PF_POSES", 50) as usize;
-    let plant = figure(
-        "plant",
-        poses,
-        var("ROVER_PF_SEED", 1000),
-        var("ROVER_PF_LIMIT_S", 10) as f64,
-    );
-    plant.report(&format!("plant ({poses} poses)"));
+    let seed = var("ROVER_PF_SEED", 1000);
     let limit_s = var("ROVER_PF_LIMIT_S", 10) as f64;
-    let seed_room = figure(
-        "seed-room",
-        poses,
-        var("ROVER_PF_SEED", 1000) + 3000,
-        limit_s,
-    );
-    seed_room.report(&format!("seed-room ({poses} poses)"));
-    let room = figure("test-room", 50, 2000, 10.0);
-    room.report("test-room (50 poses)");
+    // ROVER_PF_ROOMS=seed-room (a comma list) runs only those rooms.
+    let rooms =
+        std::env::var("ROVER_PF_ROOMS").unwrap_or_else(|_| "plant,seed-room,test-room".into());
+    let wanted = |room: &str| rooms.split(',').any(|r| r.trim() == room);
+    if wanted("plant") {
+        figure("plant", poses, seed, limit_s).report(&format!("plant ({poses} poses)"));
+    }
+    if wanted("seed-room") {
+        figure("seed-room", poses, seed + 3000, limit_s)
+            .report(&format!("seed-room ({poses} poses)"));
+    }
+    if wanted("test-room") {
+        figure("test-room", 50, 2000, 10.0).report("test-room (50 poses)");
+    }
 }
 
 /// Localize in the plant's south hall, track, then carry the robot into the

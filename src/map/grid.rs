@@ -107,6 +107,31 @@ impl OccupancyGrid {
         self.get(cx, cy).is_some_and(|v| v < 0)
     }
 
+    /// The cells within `radius_m` of map-frame point `(x_m, y_m)` (a disc
+    /// of whole cells about the point's cell), clipped to the grid; none
+    /// when the point is off it.
+    pub fn cells_in_disc(&self, x_m: f64, y_m: f64, radius_m: f64) -> Vec<(usize, usize)> {
+        let r = (radius_m / self.resolution_m).ceil() as isize;
+        let Some((cx, cy)) = self.world_to_cell(x_m, y_m) else {
+            return Vec::new();
+        };
+        let mut cells = Vec::new();
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (nx, ny) = (cx as isize + dx, cy as isize + dy);
+                if nx >= 0
+                    && ny >= 0
+                    && (nx as usize) < self.width
+                    && (ny as usize) < self.height
+                    && dx * dx + dy * dy <= r * r
+                {
+                    cells.push((nx as usize, ny as usize));
+                }
+            }
+        }
+        cells
+    }
+
     /// The cell holding map-frame point `(x_m, y_m)`, or `None` outside the
     /// grid (or for a non-finite point).
     pub fn world_to_cell(&self, x_m: f64, y_m: f64) -> Option<(usize, usize)> {
@@ -183,4 +208,73 @@ fn is_free_value(v: i8) -> bool {
 
 fn is_occupied_value(v: i8) -> bool {
     v >= OCCUPIED_MIN
+}
+
+impl OccupancyGrid {
+    /// The same map at `resolution_m`, by nearest neighbour: each new cell
+    /// takes the value of the old cell holding its centre. Same origin; the
+    /// extent is rounded to whole new cells. Nothing finer than the old cells
+    /// appears; this shows how resolution alone changes what reads a grid.
+    /// `None` for a non-positive or non-finite resolution, or an empty result.
+    pub fn resampled(&self, resolution_m: f64) -> Option<OccupancyGrid> {
+        if !(resolution_m.is_finite() && resolution_m > 0.0) {
+            return None;
+        }
+        let cells = |m: f64| (m / resolution_m).round();
+        let (w, h) = (cells(self.width_m()), cells(self.height_m()));
+        if !(w >= 1.0 && h >= 1.0 && w * h <= usize::MAX as f64) {
+            return None;
+        }
+        let (w, h) = (w as usize, h as usize);
+        let old = |c: usize, n: usize| {
+            let v = ((c as f64 + 0.5) * resolution_m / self.resolution_m).floor();
+            (v as usize).min(n.saturating_sub(1))
+        };
+        let cols: Vec<usize> = (0..w).map(|cx| old(cx, self.width)).collect();
+        let mut data = Vec::with_capacity(w.checked_mul(h)?);
+        for cy in 0..h {
+            let row = old(cy, self.height) * self.width;
+            data.extend(
+                cols.iter()
+                    .map(|&ox| self.data.get(row + ox).copied().unwrap_or(UNKNOWN)),
+            );
+        }
+        Some(OccupancyGrid {
+            width: w,
+            height: h,
+            resolution_m,
+            origin_x_m: self.origin_x_m,
+            origin_y_m: self.origin_y_m,
+            origin_yaw_rad: self.origin_yaw_rad,
+            data,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampled_keeps_extent_origin_and_cell_values() {
+        // 6 × 4 cells of 5 cm, one occupied cell at (2, 1) = [0.10, 0.15) ×
+        // [0.05, 0.10) m, origin moved off zero.
+        let mut g = OccupancyGrid::filled(6, 4, 0.05, FREE);
+        g.origin_x_m = -1.0;
+        g.data[6 + 2] = OCCUPIED;
+        let f = g.resampled(0.03).expect("3 cm");
+        // 0.30 m × 0.20 m: 10 × 6.67 → 7 rows of 3 cm.
+        assert_eq!((f.width, f.height, f.origin_x_m), (10, 7, -1.0));
+        let occupied: Vec<(usize, usize)> = (0..f.height)
+            .flat_map(|y| (0..f.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| f.data[y * f.width + x] == OCCUPIED)
+            .collect();
+        // New cells whose centres lie in the old cell: x centres 0.105,
+        // 0.135 m; y centres 0.075 m.
+        assert_eq!(occupied, vec![(3, 2), (4, 2)]);
+        assert!(g.resampled(0.0).is_none());
+        assert!(g.resampled(f64::NAN).is_none());
+        // Back to 5 cm from 5 cm: the same grid.
+        assert_eq!(g.resampled(0.05).as_ref(), Some(&g));
+    }
 }

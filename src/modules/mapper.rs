@@ -20,6 +20,15 @@ const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
 const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
+/// After a loop closure the live map is recast from every scan at most
+/// once in this many scans (10 a second); in between, new scans go into
+/// the map as it stood. Exploring needs the map near the robot, and each
+/// recast casts every scan so far: recasting after each of the ~70 closures
+/// of a survey took half its wall time (`perf`, seed room, seed 71).
+const EXPLORE_RECAST_EVERY_SCANS: usize = 150;
+/// Readings used for matching and mapping while exploring, metres.
+/// The seed drops readings past the reliable 3.5 m.
+const EXPLORE_MAX_RANGE_M: f64 = 3.5;
 
 /// What a mapper is started with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +75,8 @@ struct IcpGraph {
     /// a loop closure moves the poses.
     live: Option<LogOddsGrid>,
     recast: bool,
+    /// `stats.scans` at the last full recast.
+    recast_at_scan: usize,
 }
 
 impl IcpGraph {
@@ -93,6 +104,7 @@ impl IcpGraph {
             // without this the middle stays unknown until driven through.
             preprocess: PreprocessOptions {
                 clear_no_return_m: start.clear_no_return_m,
+                max_range_m: EXPLORE_MAX_RANGE_M,
                 ..PreprocessOptions::default()
             },
             ..MapperOptions::default()
@@ -102,6 +114,7 @@ impl IcpGraph {
             start,
             live: None,
             recast: false,
+            recast_at_scan: 0,
         }
     }
 }
@@ -109,22 +122,24 @@ impl IcpGraph {
 impl Mapper for IcpGraph {
     fn add_scan(&mut self, odom: Pose2, scan: &LaserScan) -> Pose2 {
         let report = self.mapper.add_scan(Some(odom), scan);
-        if report.closures_accepted > 0 {
-            self.recast = true;
-        } else if let Some(live) = self.live.as_mut() {
+        self.recast |= report.closures_accepted > 0;
+        if let Some(live) = self.live.as_mut() {
             self.mapper.cast_last(live);
         }
         self.mapper.pose()
     }
 
     fn live_map(&mut self) -> OccupancyGrid {
-        if self.recast || self.live.is_none() {
+        let scans = self.mapper.stats.scans;
+        let due = self.recast && scans >= self.recast_at_scan + EXPLORE_RECAST_EVERY_SCANS;
+        if due || self.live.is_none() {
             let (w, h) = (self.start.max_width_m, self.start.max_height_m);
             let mut live =
                 LogOddsGrid::covering([-w, -h], [w, h], &self.mapper.options().occupancy);
             self.mapper.cast_all(&mut live);
             self.live = Some(live);
             self.recast = false;
+            self.recast_at_scan = scans;
         }
         self.live
             .as_ref()
