@@ -390,7 +390,6 @@ fn rover_slam_writes_the_map_the_poses_and_the_picture() {
 /// (the CSAIL floor is about 80 m x 60 m), the closures agree with the
 /// optimised graph, and the central loop is closed (6 s in the dev profile).
 #[test]
-#[ignore = "fails on branch closures: with closure verification (min_cluster_size 3) the central loop stays open, 961 m² free"]
 fn mit_csail_map_has_a_sane_extent_and_consistent_closures() {
     let log = log::parse(&read("slam_mit_csail/mit-csail.clf.gz")).unwrap();
     let opts = rover::cmd::slam::options_for(&log, rover::slam::mapper::MotionPrior::Odometry);

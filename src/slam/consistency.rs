@@ -28,16 +28,19 @@ pub struct Hypothesis {
 }
 
 /// The χ² (3 degrees of freedom) of the loop through closures `a` and `b`
-/// and the chains between their ends, at the keyframe poses `poses` with
-/// path lengths `travelled_m`. Infinity for keyframes out of range.
+/// and the chains between their ends, at the keyframe poses `poses`;
+/// `path_m(i, j)` is the path between keyframes `i` and `j` that drift
+/// accumulates over (the mapper gives the path no admitted closure
+/// shortcuts: chains the graph has already tied down do not drift).
+/// Infinity for keyframes out of range.
 pub fn pair_chi2(
     a: &Hypothesis,
     b: &Hypothesis,
     poses: &[Pose2],
-    travelled_m: &[f64],
+    path_m: &dyn Fn(usize, usize) -> f64,
     opts: &LoopClosureOptions,
 ) -> f64 {
-    let n = poses.len().min(travelled_m.len());
+    let n = poses.len();
     if [a.old, a.new, b.old, b.new].iter().any(|&i| i >= n) {
         return f64::INFINITY;
     }
@@ -47,8 +50,10 @@ pub fn pair_chi2(
         compose(compose(a.measurement, new_chain), inverse(b.measurement)),
         old_chain,
     );
-    let path_m = (travelled_m[a.new] - travelled_m[b.new]).abs()
-        + (travelled_m[a.old] - travelled_m[b.old]).abs();
+    let path_m = path_m(a.new, b.new) + path_m(b.old, a.old);
+    if !path_m.is_finite() {
+        return f64::INFINITY;
+    }
     // Two closures' noise plus the drift of the two chains, in quadrature.
     let var_m =
         2.0 * opts.consistency_sigma_m.powi(2) + (opts.drift_sigma_m_per_m * path_m).powi(2);
@@ -63,10 +68,10 @@ pub fn agree(
     a: &Hypothesis,
     b: &Hypothesis,
     poses: &[Pose2],
-    travelled_m: &[f64],
+    path_m: &dyn Fn(usize, usize) -> f64,
     opts: &LoopClosureOptions,
 ) -> bool {
-    pair_chi2(a, b, poses, travelled_m, opts) <= opts.consistency_chi2
+    pair_chi2(a, b, poses, path_m, opts) <= opts.consistency_chi2
 }
 
 /// Indices into `set` of its largest subset of pairwise agreeing closures
@@ -75,7 +80,7 @@ pub fn agree(
 pub fn largest_consistent_set(
     set: &[Hypothesis],
     poses: &[Pose2],
-    travelled_m: &[f64],
+    path_m: &dyn Fn(usize, usize) -> f64,
     opts: &LoopClosureOptions,
 ) -> Vec<usize> {
     let n = set.len();
@@ -83,7 +88,7 @@ pub fn largest_consistent_set(
     for i in 0..n {
         adjacent[i][i] = true;
         for j in (i + 1)..n {
-            let a = agree(&set[i], &set[j], poses, travelled_m, opts);
+            let a = agree(&set[i], &set[j], poses, path_m, opts);
             adjacent[i][j] = a;
             adjacent[j][i] = a;
         }
@@ -141,6 +146,7 @@ mod tests {
             .collect();
         poses.extend((0..20).map(|i| pose(0.5 * f64::from(i), 0.6, 0.0)));
         let travelled: Vec<f64> = (0..40).map(|i| 0.5 * f64::from(i)).collect();
+        let travelled = |i: usize, j: usize| (travelled[i] - travelled[j]).abs();
         let opts = LoopClosureOptions::default();
         let truth = |old: usize, new: usize| Hypothesis {
             old,

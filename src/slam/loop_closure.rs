@@ -66,6 +66,11 @@ pub struct LoopClosureOptions {
     pub every_keyframes: usize,
     /// Points scored in the correlative search (the rest only in ICP).
     pub max_search_points: usize,
+    /// The pre-check: a candidate whose best window pose scores under this
+    /// (the mean of `exp(−d²/2σ²)` over the scored points, 1 = every point
+    /// on an old wall) is rejected before ICP, which would refine a pose
+    /// that cannot pass `min_inlier_fraction` anyway.
+    pub min_search_score: f64,
     /// Closure verification (see [`super::consistency`]): a closure enters
     /// the graph only once another one of its cluster (new keyframes at
     /// most `cluster_keyframes` apart) agrees with it through the odometry
@@ -112,6 +117,9 @@ impl Default for LoopClosureOptions {
             cooldown_keyframes: 3,
             every_keyframes: 1,
             max_search_points: 100,
+            // On MIT-CSAIL every closure that passed ICP's test scored
+            // >= 0.35 here, and 306 of 865 attempts scored < 0.3.
+            min_search_score: 0.3,
             min_cluster_size: 3,
             cluster_keyframes: 20,
             consistency_sigma_m: 0.03,
@@ -136,6 +144,16 @@ impl LoopClosureOptions {
             window_max_m: 2.5,
             window_max_rad: 30f64.to_radians(),
             failed_match_path_m: 50.0,
+            // Closure verification: the 20 m scans of a building are
+            // distinctive enough for two agreeing closures to confirm a
+            // cluster (three, as in the plant's repeating bays, left
+            // MIT-CSAIL's central loop open: its return passes the old
+            // corridor for only two or three tries of keyframes). Their
+            // chains drift faster than the simulator's: 3 cm per metre
+            // (chosen on MIT-CSAIL and Intel: 2.5 cm left Intel at 0.1179 m,
+            // 3.5 cm left MIT-CSAIL's central loop open).
+            min_cluster_size: 2,
+            drift_sigma_m_per_m: 0.03,
             ..LoopClosureOptions::default()
         }
     }
@@ -250,6 +268,8 @@ pub fn candidates(
 #[serde(rename_all = "snake_case")]
 pub enum Rejection {
     TooFewPoints,
+    /// The correlative search's best score is under `min_search_score`.
+    LowScore,
     IcpFailed,
     FewInliers,
     LargeResidual,
@@ -263,16 +283,17 @@ pub struct Verified {
     pub pose: Pose2,
     /// How far it is from the estimate the search started from.
     pub correction_m: f64,
+    /// The correlative search's best score (see `min_search_score`).
+    pub search_score: f64,
     pub icp: IcpResult,
 }
 
 /// An old keyframe's neighbourhood, ready to verify closures against: the
 /// points, their k-d tree, and the correlative search's score field. The
-/// mapper builds it in the old keyframe's own frame, so an optimisation
-/// that moves the keyframe leaves it valid (only one that bends the
-/// neighbourhood itself makes it stale); Cartographer's submaps are kept
-/// for the same reason (Hess, Kohler, Rapp & Andor, "Real-time loop
-/// closure in 2D LIDAR SLAM", ICRA 2016).
+/// mapper builds it in a frame at the old keyframe (turned as the map is),
+/// so an optimisation that only shifts the neighbourhood leaves it valid;
+/// Cartographer keeps its submaps for the same reason (Hess, Kohler, Rapp
+/// & Andor, "Real-time loop closure in 2D LIDAR SLAM", ICRA 2016).
 pub struct OldSubmap {
     target: Target,
     field: Option<ScoreField>,
@@ -523,7 +544,10 @@ pub fn verify(
     }
     // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
-    let start = correlative_search(field, new_points, guess, opts);
+    let (start, search_score) = correlative_search(field, new_points, guess, opts);
+    if search_score < opts.min_search_score {
+        return Err(Rejection::LowScore);
+    }
 
     // Step 3: refine with point-to-line ICP, wide then tight.
     let target = &old.target;
@@ -552,6 +576,7 @@ pub fn verify(
     Ok(Verified {
         pose: r.pose,
         correction_m: (r.pose.x_m - guess.x_m).hypot(r.pose.y_m - guess.y_m),
+        search_score,
         icp: r,
     })
 }
@@ -563,13 +588,14 @@ pub fn verify(
 /// rotation), each bounded by its pooled level; a block is split into its
 /// four sub-blocks, best bound first, depth first, and any block whose
 /// bound does not beat the best score so far is dropped. The answer is the
-/// exhaustive search's; ties go to the smaller correction.
+/// exhaustive search's; ties go to the smaller correction. With it comes
+/// its score per scored point.
 fn correlative_search(
     field: &ScoreField,
     new_points: &[ScanPoint],
     guess: Pose2,
     opts: &LoopClosureOptions,
-) -> Pose2 {
+) -> (Pose2, f64) {
     let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
@@ -627,7 +653,8 @@ fn correlative_search(
         children.sort_by(|a, b| a.0.total_cmp(&b.0));
         blocks.extend_from_slice(&children);
     }
-    best.1
+    let scored = rotated.first().map_or(0, Vec::len).max(1);
+    (best.1, best.0.max(0.0) / scored as f64)
 }
 
 #[cfg(test)]
@@ -727,9 +754,11 @@ mod tests {
                 y_m: truth.y_m + rng.random_range(-2.0..2.0),
                 theta_rad: truth.theta_rad + rng.random_range(-0.4..0.4),
             };
-            let fast = correlative_search(&field, &new, guess, &opts);
+            let (fast, score) = correlative_search(&field, &new, guess, &opts);
             let slow = exhaustive_search(&field, &new, guess, &opts);
             assert_eq!(fast, slow, "trial {trial}");
+            // Most points are on walls once found: the pre-check passes it.
+            assert!(score > opts.min_search_score, "trial {trial}: {score}");
         }
     }
 

@@ -26,7 +26,7 @@ use super::loop_closure::{self, LoopClosureOptions, OldSubmap, Rejection};
 use super::occupancy::{LogOddsGrid, OccupancyOptions};
 use super::pose_graph::{OptimizeOptions, PoseGraph, RobustEdges, RobustKernel};
 use super::preprocess::{PreprocessOptions, ScanPoint, preprocess};
-use super::se2::{compose, relative};
+use super::se2::{compose, inverse, relative};
 use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
 use std::collections::HashMap;
@@ -255,6 +255,19 @@ const STALE_RAD: f64 = 0.005;
 /// The submap cache's budget: MIT-CSAIL's 40 m fields are ~6 MB each.
 const SUBMAP_CACHE_BYTES: usize = 192 << 20;
 
+/// The frame an old keyframe's submap is kept in: at the keyframe, but
+/// turned as the map is. The correlative search's window and grid are then
+/// the map's (as when submaps were built in the map frame, so the same
+/// closures are found), and the submap stays valid while an optimisation
+/// only shifts its neighbourhood; a turn of the keyframe makes it stale.
+fn submap_frame(old: Pose2) -> Pose2 {
+    Pose2 {
+        x_m: old.x_m,
+        y_m: old.y_m,
+        theta_rad: 0.0,
+    }
+}
+
 struct Keyframe {
     features: Vec<ScanPoint>,
 }
@@ -435,7 +448,17 @@ impl Mapper {
     fn close_loops(&mut self, k: usize, lc: &LoopClosureOptions, report: &mut ScanReport) {
         let started = std::time::Instant::now();
         let poses: Vec<Pose2> = self.graph.nodes.iter().map(|n| n.pose).collect();
-        let found = loop_closure::candidates(&poses, &self.travelled_m, k, lc);
+        // While the cluster's closures wait for agreement they are not in
+        // the graph, so its estimate still carries the drift they found: the
+        // search looks where the newest of them says the robot is (what an
+        // admitted closure would do through the optimiser, as the closures
+        // that follow an admitted one are searched for), and a closure found
+        // there is judged by the agreement test all the same.
+        let mut searched = poses.clone();
+        if let Some(t) = self.pending_correction() {
+            searched[k] = compose(t, poses[k]);
+        }
+        let found = loop_closure::candidates(&searched, &self.travelled_m, k, lc);
         if found.is_empty() {
             self.stats.loop_closure_s += started.elapsed().as_secs_f64();
             return;
@@ -451,16 +474,17 @@ impl Mapper {
             self.stats.submap_s += t.elapsed().as_secs_f64();
             let old = &self.old_submaps[&j].submap;
             let window = lc.widened(uncorrected[j]);
-            // The search runs in keyframe j's frame, where its submap is,
-            // so the verified pose is the closure's measurement.
-            let guess = relative(poses[j], poses[k]);
+            // The search runs in the submap's frame (see `submap_frame`).
+            let frame = submap_frame(poses[j]);
+            let guess = relative(frame, searched[k]);
             let t = std::time::Instant::now();
             let verified = loop_closure::verify(&self.keyframes[k].features, guess, old, &window);
             self.stats.verify_s += t.elapsed().as_secs_f64();
             match verified {
                 Ok(v) => {
+                    let measurement = relative(poses[j], compose(frame, v.pose));
                     let (id, graph_changed) =
-                        self.offer_relative(j, k, v.pose, v.icp.inlier_fraction);
+                        self.offer_relative(j, k, measurement, v.icp.inlier_fraction, false);
                     changed |= graph_changed;
                     if graph_changed {
                         report.closures_accepted += 1;
@@ -496,7 +520,7 @@ impl Mapper {
         let hi = (j + lc.submap_half_width).min(k);
         let members: Vec<(usize, Pose2)> = (lo..=hi)
             .filter(|&i| self.travelled_m[i] - self.travelled_m[j] <= 0.5 * lc.min_travel_m)
-            .map(|i| (i, relative(poses[j], poses[i])))
+            .map(|i| (i, relative(submap_frame(poses[j]), poses[i])))
             .collect();
         let fresh = self.old_submaps.get(&j).is_some_and(|c| {
             c.members.len() == members.len()
@@ -561,7 +585,7 @@ impl Mapper {
     pub fn offer_closure(&mut self, old: usize, new: usize, measurement: Pose2) -> usize {
         let started = std::time::Instant::now();
         let poses_before = self.graph.nodes.len();
-        let (id, changed) = self.offer_relative(old, new, measurement, f64::NAN);
+        let (id, changed) = self.offer_relative(old, new, measurement, f64::NAN, true);
         if changed && poses_before > 0 {
             self.last_pose = self.pose();
         }
@@ -575,6 +599,7 @@ impl Mapper {
         new: usize,
         measurement: Pose2,
         inlier_fraction: f64,
+        from_outside: bool,
     ) -> (usize, bool) {
         let lc = self.opts.loop_closure.unwrap_or_default();
         let id = self.stats.offered.len();
@@ -601,7 +626,7 @@ impl Mapper {
         // The square window's corner, plus what ICP may add after it.
         let reach_m = window.window_m * std::f64::consts::SQRT_2 + 3.0 * window.window_step_m;
         let reach_rad = window.window_rad + 3.0 * window.window_step_rad;
-        if d.x_m.hypot(d.y_m) > reach_m || d.theta_rad.abs() > reach_rad {
+        if from_outside && (d.x_m.hypot(d.y_m) > reach_m || d.theta_rad.abs() > reach_rad) {
             return self.reject(id, ClosureRejection::OutsideWindow);
         }
 
@@ -618,6 +643,23 @@ impl Mapper {
             measurement: o.measurement,
         };
         let this = hyp(&self.stats.offered[id]);
+        // Drift grows along the path no admitted closure shortcuts, from
+        // each end of the closures to be compared.
+        let mut from: HashMap<usize, Vec<f64>> = HashMap::new();
+        for c in self.cluster.iter().copied().chain([id]) {
+            let o = self.stats.offered[c];
+            for end in [o.old, o.new] {
+                from.entry(end).or_insert_with(|| {
+                    loop_closure::uncorrected_path_m(&edges, &self.drift_path_m, end)
+                });
+            }
+        }
+        let path = |i: usize, j: usize| {
+            from.get(&i)
+                .and_then(|d| d.get(j))
+                .copied()
+                .unwrap_or(f64::INFINITY)
+        };
         let admitted: Vec<usize> = self
             .cluster
             .iter()
@@ -632,7 +674,7 @@ impl Mapper {
                     &this,
                     &hyp(&self.stats.offered[c]),
                     &poses,
-                    &self.travelled_m,
+                    &path,
                     &lc,
                 )
             });
@@ -655,7 +697,7 @@ impl Mapper {
                     .map(|&c| hyp(&self.stats.offered[c]))
                     .collect();
                 let best =
-                    consistency::largest_consistent_set(&set, &poses, &self.travelled_m, &lc);
+                    consistency::largest_consistent_set(&set, &poses, &path, &lc);
                 if best.len() >= lc.min_cluster_size.max(1) {
                     for (i, &c) in pending.iter().enumerate() {
                         if best.contains(&i) {
@@ -691,6 +733,32 @@ impl Mapper {
         }
         self.optimise();
         (id, true)
+    }
+
+    /// The map-frame correction the newest closure of the current cluster
+    /// claims while none of the cluster is admitted (`None` once one is,
+    /// since the graph carries it then). It guides the search until the
+    /// next closure is offered, even past `cluster_keyframes`: stopping it
+    /// there left MIT-CSAIL's central loop open (987 m² of free floor
+    /// against 834 m²), as the closures that confirm the loop come 35
+    /// keyframes after the first two.
+    fn pending_correction(&self) -> Option<Pose2> {
+        let offered = &self.stats.offered;
+        if self
+            .cluster
+            .iter()
+            .any(|&c| matches!(offered[c].status, ClosureStatus::Accepted { .. }))
+        {
+            return None;
+        }
+        let o = self
+            .cluster
+            .iter()
+            .rev()
+            .map(|&c| offered[c])
+            .find(|o| o.status == ClosureStatus::Pending)?;
+        let (old, new) = (self.graph.nodes[o.old].pose, self.graph.nodes[o.new].pose);
+        Some(compose(compose(old, o.measurement), inverse(new)))
     }
 
     fn reject(&mut self, id: usize, why: ClosureRejection) -> (usize, bool) {
