@@ -197,3 +197,15 @@ fn wrong_closures_are_rejected_in_the_plant() {
         &[(1.0, 1.0), (7.5, 1.0), (7.5, 5.5), (1.0, 5.5)],
     );
 }
+
+#[test]
+#[ignore = "fails: in the open seed room SLAM itself is 1.14 m off without injected closures, and 1 of 10 wrong closures is accepted (1.33 m)"]
+fn wrong_closures_are_rejected_in_the_seed_room() {
+    // Round the pillar (6.0, 4.5) and the chair (3.5, 2.5), 0.45 m clear of
+    // everything (checked on maps/seed-room.pgm).
+    check(
+        "seed room",
+        "maps/seed-room.world.yaml",
+        &[(1.5, 1.2), (7.5, 1.2), (7.5, 6.5), (1.5, 6.5)],
+    );
+}
