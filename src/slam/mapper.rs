@@ -670,13 +670,7 @@ impl Mapper {
         if !admitted.is_empty() {
             // A confirmed cluster: agree with every closure admitted from it.
             let agrees = admitted.iter().all(|&c| {
-                consistency::agree(
-                    &this,
-                    &hyp(&self.stats.offered[c]),
-                    &poses,
-                    &path,
-                    &lc,
-                )
+                consistency::agree(&this, &hyp(&self.stats.offered[c]), &poses, &path, &lc)
             });
             if !agrees {
                 return self.reject(id, ClosureRejection::Inconsistent);
@@ -696,8 +690,7 @@ impl Mapper {
                     .iter()
                     .map(|&c| hyp(&self.stats.offered[c]))
                     .collect();
-                let best =
-                    consistency::largest_consistent_set(&set, &poses, &path, &lc);
+                let best = consistency::largest_consistent_set(&set, &poses, &path, &lc);
                 if best.len() >= lc.min_cluster_size.max(1) {
                     for (i, &c) in pending.iter().enumerate() {
                         if best.contains(&i) {
