@@ -23,7 +23,6 @@
 use super::icp::{self, IcpMetric, IcpOptions, IcpResult, Target};
 use super::preprocess::ScanPoint;
 use super::se2;
-use crate::plan::distance_transform;
 use crate::robot::Pose2;
 
 /// Tuning of loop closure.
@@ -67,6 +66,27 @@ pub struct LoopClosureOptions {
     pub every_keyframes: usize,
     /// Points scored in the correlative search (the rest only in ICP).
     pub max_search_points: usize,
+    /// The pre-check: a candidate whose best window pose scores under this
+    /// (the mean of `exp(−d²/2σ²)` over the scored points, 1 = every point
+    /// on an old wall) is rejected before ICP, which would refine a pose
+    /// that cannot pass `min_inlier_fraction` anyway.
+    pub min_search_score: f64,
+    /// Closure verification (see [`super::consistency`]): a closure enters
+    /// the graph only once another one of its cluster (new keyframes at
+    /// most `cluster_keyframes` apart) agrees with it through the odometry
+    /// chain; 1 takes every closure as it comes.
+    pub min_cluster_size: usize,
+    pub cluster_keyframes: usize,
+    /// Standard deviation of a closure's relative pose in the agreement test...
+    pub consistency_sigma_m: f64,
+    pub consistency_sigma_rad: f64,
+    /// ...plus the chain's drift per metre of path between the two
+    /// closures' ends (both old and new).
+    pub drift_sigma_m_per_m: f64,
+    pub drift_sigma_rad_per_m: f64,
+    /// The χ² (3 degrees of freedom) two closures must stay under to agree:
+    /// 11.34 is the 99 % quantile.
+    pub consistency_chi2: f64,
 }
 
 impl Default for LoopClosureOptions {
@@ -97,6 +117,16 @@ impl Default for LoopClosureOptions {
             cooldown_keyframes: 3,
             every_keyframes: 1,
             max_search_points: 100,
+            // On MIT-CSAIL every closure that passed ICP's test scored
+            // >= 0.35 here, and 306 of 865 attempts scored < 0.3.
+            min_search_score: 0.3,
+            min_cluster_size: 3,
+            cluster_keyframes: 20,
+            consistency_sigma_m: 0.03,
+            consistency_sigma_rad: 1f64.to_radians(),
+            drift_sigma_m_per_m: 0.005,
+            drift_sigma_rad_per_m: 0.25f64.to_radians(),
+            consistency_chi2: 11.34,
         }
     }
 }
@@ -114,6 +144,16 @@ impl LoopClosureOptions {
             window_max_m: 2.5,
             window_max_rad: 30f64.to_radians(),
             failed_match_path_m: 50.0,
+            // Closure verification: the 20 m scans of a building are
+            // distinctive enough for two agreeing closures to confirm a
+            // cluster (three, as in the plant's repeating bays, left
+            // MIT-CSAIL's central loop open: its return passes the old
+            // corridor for only two or three tries of keyframes). Their
+            // chains drift faster than the simulator's: 3 cm per metre
+            // (chosen on MIT-CSAIL and Intel: 2.5 cm left Intel at 0.1179 m,
+            // 3.5 cm left MIT-CSAIL's central loop open).
+            min_cluster_size: 2,
+            drift_sigma_m_per_m: 0.03,
             ..LoopClosureOptions::default()
         }
     }
@@ -228,6 +268,8 @@ pub fn candidates(
 #[serde(rename_all = "snake_case")]
 pub enum Rejection {
     TooFewPoints,
+    /// The correlative search's best score is under `min_search_score`.
+    LowScore,
     IcpFailed,
     FewInliers,
     LargeResidual,
@@ -241,13 +283,17 @@ pub struct Verified {
     pub pose: Pose2,
     /// How far it is from the estimate the search started from.
     pub correction_m: f64,
+    /// The correlative search's best score (see `min_search_score`).
+    pub search_score: f64,
     pub icp: IcpResult,
 }
 
 /// An old keyframe's neighbourhood, ready to verify closures against: the
-/// points (map frame), their k-d tree, and the correlative search's score
-/// field. Built once and reused while the robot passes by (the mapper drops
-/// it when the graph is optimised and the points move).
+/// points, their k-d tree, and the correlative search's score field. The
+/// mapper builds it in a frame at the old keyframe (turned as the map is),
+/// so an optimisation that only shifts the neighbourhood leaves it valid;
+/// Cartographer keeps its submaps for the same reason (Hess, Kohler, Rapp
+/// & Andor, "Real-time loop closure in 2D LIDAR SLAM", ICRA 2016).
 pub struct OldSubmap {
     target: Target,
     field: Option<ScoreField>,
@@ -261,14 +307,23 @@ impl OldSubmap {
             field,
         }
     }
+
+    /// Approximate heap size, bytes (the mapper bounds its cache by it).
+    pub fn bytes(&self) -> usize {
+        let field = self.field.as_ref().map_or(0, |f| {
+            4 * (f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>())
+        });
+        field + self.target.points.len() * std::mem::size_of::<ScanPoint>() * 2
+    }
 }
 
 /// The score field reaches this far past the old points: 5σ, beyond
 /// which a point would score under 4e-6 (off the field it scores 0).
 const FIELD_MARGIN_M: f64 = 0.5;
 
-/// Offsets per side of a branch-and-bound block: 4 × 0.1 m steps.
-const BLOCK: i64 = 4;
+/// Levels of the branch and bound above single offsets: the coarsest
+/// blocks are 2^LEVELS = 16 offsets a side (1.6 m at 0.1 m steps).
+const LEVELS: usize = 4;
 
 /// A distance field of target points, as scores: `exp(−d²/2σ²)`.
 struct ScoreField {
@@ -277,12 +332,13 @@ struct ScoreField {
     width: usize,
     height: usize,
     score: Vec<f32>,
-    /// One block's offsets apart (`window_step_m`), in cells.
+    /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
-    /// `pooled[c]` is the best score at `c + (i, j)·step_cells` over
-    /// `i, j < BLOCK`: a bound on any offset of a block. It spans `pad`
-    /// cells more below and left than `score`, where a block may still reach in.
-    pooled: Vec<f32>,
+    /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
+    /// `i, j < 2^h`: a bound on any offset of a block of 2^h × 2^h offsets
+    /// starting at c. Each spans `pad` cells more below and left than
+    /// `score`, where a block may still reach in.
+    levels: Vec<Vec<f32>>,
     pad: i64,
 }
 
@@ -305,18 +361,41 @@ impl ScoreField {
             return None;
         }
         let mut hit = vec![false; width * height];
+        let mut cells = Vec::new();
         for p in points {
             let cx = ((p.x_m - origin[0]) / res) as usize;
             let cy = ((p.y_m - origin[1]) / res) as usize;
-            if cx < width && cy < height {
-                hit[cy * width + cx] = true;
+            if cx < width && cy < height && !std::mem::replace(&mut hit[cy * width + cx], true) {
+                cells.push((cx as i64, cy as i64));
             }
         }
-        let d = distance_transform(width, height, |x, y| hit[y * width + x]);
+        // exp(−d²/2σ²) of the distance (in cells) to the nearest hit cell,
+        // out to the margin: each hit cell stamps its disc with max. The
+        // field used to be a full Euclidean distance transform plus an exp
+        // per cell, most of loop closure's time on MIT-CSAIL (perf); the
+        // values within the margin are the same, past it they were < 4e-6.
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
-        let score: Vec<f32> = d.iter().map(|&c| (-(c * c) * k).exp() as f32).collect();
+        let r = (margin_m / res).ceil() as i64;
+        let disc: Vec<(i64, i64, f32)> = (-r..=r)
+            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| dx * dx + dy * dy <= r * r)
+            .map(|(dx, dy)| (dx, dy, (-((dx * dx + dy * dy) as f64) * k).exp() as f32))
+            .collect();
+        let mut score = vec![0.0f32; width * height];
+        let (w, h) = (width as i64, height as i64);
+        for &(cx, cy) in &cells {
+            for &(dx, dy, v) in &disc {
+                let (x, y) = (cx + dx, cy + dy);
+                if x >= 0 && y >= 0 && x < w && y < h {
+                    let c = &mut score[(y * w + x) as usize];
+                    if v > *c {
+                        *c = v;
+                    }
+                }
+            }
+        }
         let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
-        let (pooled, pad) = max_pool(&score, width, height, step_cells);
+        let (levels, pad) = max_pool_levels(&score, width, height, step_cells);
         Some(ScoreField {
             origin,
             resolution_m: res,
@@ -324,7 +403,7 @@ impl ScoreField {
             height,
             score,
             step_cells,
-            pooled,
+            levels,
             pad,
         })
     }
@@ -395,52 +474,61 @@ impl ScoreField {
         )
     }
 
-    /// At least [`Self::score_at`] for every offset of the block from (ox, oy).
-    fn bound_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+    /// At least [`Self::score_at`] for every offset of the level-`level`
+    /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
+    fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(&self.pooled, w, h, cells, ox + self.pad, oy + self.pad)
+        Self::total(
+            &self.levels[level - 1],
+            w,
+            h,
+            cells,
+            ox + self.pad,
+            oy + self.pad,
+        )
     }
 }
 
-/// `score` max-pooled over `BLOCK` × `BLOCK` samples `step` cells apart,
-/// with `pad` = (BLOCK − 1)·step more cells below and left (see
-/// [`ScoreField::pooled`]); separable, a row pass then a column pass.
-fn max_pool(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<f32>, i64) {
-    let pad = (BLOCK - 1) * step;
+/// `score` max-pooled for every level of [`LEVELS`] (see
+/// [`ScoreField::levels`]), each padded by `pad` = (2^LEVELS − 1)·step cells
+/// below and left. Level h is the max of four level-(h − 1) values, its
+/// sub-blocks 2^(h−1)·step cells apart, so each level costs four reads a cell.
+fn max_pool_levels(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<Vec<f32>>, i64) {
+    let pad = ((1 << LEVELS) - 1) * step;
     let (w, h) = (width as i64, height as i64);
     let (pw, ph) = (w + pad, h + pad);
-    let at = |x: i64, y: i64| {
-        if x >= 0 && y >= 0 && x < w && y < h {
-            score[(y * w + x) as usize]
-        } else {
-            0.0
-        }
-    };
-    // Rows: tmp over x in −pad..w, y in 0..h.
-    let mut rows = vec![0.0f32; (pw * h) as usize];
+    // Level 0, padded: `score` itself.
+    let mut below = vec![0.0f32; (pw * ph) as usize];
     for y in 0..h {
-        for x in -pad..w {
-            let m = (0..BLOCK).map(|i| at(x + i * step, y)).fold(0.0, f32::max);
-            rows[(y * pw + x + pad) as usize] = m;
-        }
+        let row = (y * w) as usize;
+        let to = ((y + pad) * pw + pad) as usize;
+        below[to..to + width].copy_from_slice(&score[row..row + width]);
     }
-    let row_at = |x: i64, y: i64| {
-        if y >= 0 && y < h {
-            rows[(y * pw + x) as usize]
-        } else {
-            0.0
+    let mut levels = Vec::with_capacity(LEVELS);
+    for level in 1..=LEVELS {
+        let s = (1i64 << (level - 1)) * step;
+        let at = |m: &[f32], x: i64, y: i64| {
+            if x < pw && y < ph {
+                m[(y * pw + x) as usize]
+            } else {
+                0.0
+            }
+        };
+        let mut next = vec![0.0f32; (pw * ph) as usize];
+        for y in 0..ph {
+            for x in 0..pw {
+                next[(y * pw + x) as usize] = at(&below, x, y)
+                    .max(at(&below, x + s, y))
+                    .max(at(&below, x, y + s))
+                    .max(at(&below, x + s, y + s));
+            }
         }
-    };
-    let mut pooled = vec![0.0f32; (pw * ph) as usize];
-    for y in -pad..h {
-        for x in 0..pw {
-            let m = (0..BLOCK)
-                .map(|j| row_at(x, y + j * step))
-                .fold(0.0, f32::max);
-            pooled[((y + pad) * pw + x) as usize] = m;
-        }
+        levels.push(std::mem::replace(&mut below, next));
     }
-    (pooled, pad)
+    // `levels` holds levels 0..LEVELS − 1: shift out level 0, keep the last.
+    levels.remove(0);
+    levels.push(below);
+    (levels, pad)
 }
 
 /// Coarse-to-fine check that the new keyframe's points (robot frame) fit
@@ -456,7 +544,10 @@ pub fn verify(
     }
     // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
-    let start = correlative_search(field, new_points, guess, opts);
+    let (start, search_score) = correlative_search(field, new_points, guess, opts);
+    if search_score < opts.min_search_score {
+        return Err(Rejection::LowScore);
+    }
 
     // Step 3: refine with point-to-line ICP, wide then tight.
     let target = &old.target;
@@ -485,21 +576,26 @@ pub fn verify(
     Ok(Verified {
         pose: r.pose,
         correction_m: (r.pose.x_m - guess.x_m).hypot(r.pose.y_m - guess.y_m),
+        search_score,
         icp: r,
     })
 }
 
 /// The best pose of the window around `guess` for `new_points` (robot
-/// frame) on `field`, on at most `max_search_points` of them, by branch
-/// and bound: every block of offsets (each rotation) gets its pooled
-/// bound, and blocks are searched best bound first until no bound beats
-/// the best score. Ties go to the smaller correction.
+/// frame) on `field`, on at most `max_search_points` of them, by
+/// multi-level branch and bound (Hess, Kohler, Rapp & Andor, ICRA 2016):
+/// the window is cut into blocks of 2^[`LEVELS`] offsets a side (each
+/// rotation), each bounded by its pooled level; a block is split into its
+/// four sub-blocks, best bound first, depth first, and any block whose
+/// bound does not beat the best score so far is dropped. The answer is the
+/// exhaustive search's; ties go to the smaller correction. With it comes
+/// its score per scored point.
 fn correlative_search(
     field: &ScoreField,
     new_points: &[ScanPoint],
     guess: Pose2,
     opts: &LoopClosureOptions,
-) -> Pose2 {
+) -> (Pose2, f64) {
     let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
@@ -510,32 +606,55 @@ fn correlative_search(
             field.cells_of(new_points.iter().step_by(stride), guess, theta)
         })
         .collect();
-    let mut blocks: Vec<(f32, i64, i64, i64)> = Vec::new();
+    // (bound, level, kt, kx, ky): a block of 2^level offsets a side from (kx, ky).
+    let top = 1i64 << LEVELS;
+    let mut blocks: Vec<(f32, usize, i64, i64, i64)> = Vec::new();
     for (t, cells) in rotated.iter().enumerate() {
-        for ky in (-reach..=reach).step_by(BLOCK as usize) {
-            for kx in (-reach..=reach).step_by(BLOCK as usize) {
-                let bound = field.bound_at(cells, kx * cells_step, ky * cells_step);
-                blocks.push((bound, t as i64 - turns, kx, ky));
+        for ky in (-reach..=reach).step_by(top as usize) {
+            for kx in (-reach..=reach).step_by(top as usize) {
+                let bound = field.bound_at(LEVELS, cells, kx * cells_step, ky * cells_step);
+                blocks.push((bound, LEVELS, t as i64 - turns, kx, ky));
             }
         }
     }
-    blocks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // Best bound last: the stack pops it first.
+    blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best = (f64::NEG_INFINITY, guess);
-    for &(bound, kt, kx0, ky0) in &blocks {
+    let mut children = Vec::with_capacity(4);
+    while let Some((bound, level, kt, kx0, ky0)) = blocks.pop() {
         if f64::from(bound) <= best.0 {
-            break;
+            continue;
         }
         let cells = &rotated[(kt + turns) as usize];
-        for ky in ky0..(ky0 + BLOCK).min(reach + 1) {
-            for kx in kx0..(kx0 + BLOCK).min(reach + 1) {
-                let scored = field.offset_score(cells, guess, opts, [kx, ky, kt]);
-                if scored.0 > best.0 {
-                    best = scored;
-                }
+        if level == 0 {
+            let scored = field.offset_score(cells, guess, opts, [kx0, ky0, kt]);
+            if scored.0 > best.0 {
+                best = scored;
+            }
+            continue;
+        }
+        let half = 1i64 << (level - 1);
+        children.clear();
+        for (dx, dy) in [(0, 0), (half, 0), (0, half), (half, half)] {
+            let (kx, ky) = (kx0 + dx, ky0 + dy);
+            if kx > reach || ky > reach {
+                continue;
+            }
+            let (ox, oy) = (kx * cells_step, ky * cells_step);
+            let b = if level == 1 {
+                field.score_at(cells, ox, oy)
+            } else {
+                field.bound_at(level - 1, cells, ox, oy)
+            };
+            if f64::from(b) > best.0 {
+                children.push((b, level - 1, kt, kx, ky));
             }
         }
+        children.sort_by(|a, b| a.0.total_cmp(&b.0));
+        blocks.extend_from_slice(&children);
     }
-    best.1
+    let scored = rotated.first().map_or(0, Vec::len).max(1);
+    (best.1, best.0.max(0.0) / scored as f64)
 }
 
 #[cfg(test)]
@@ -635,9 +754,11 @@ mod tests {
                 y_m: truth.y_m + rng.random_range(-2.0..2.0),
                 theta_rad: truth.theta_rad + rng.random_range(-0.4..0.4),
             };
-            let fast = correlative_search(&field, &new, guess, &opts);
+            let (fast, score) = correlative_search(&field, &new, guess, &opts);
             let slow = exhaustive_search(&field, &new, guess, &opts);
             assert_eq!(fast, slow, "trial {trial}");
+            // Most points are on walls once found: the pre-check passes it.
+            assert!(score > opts.min_search_score, "trial {trial}: {score}");
         }
     }
 
