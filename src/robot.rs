@@ -16,6 +16,16 @@ pub struct Pose2 {
     pub theta_rad: f64,
 }
 
+impl Pose2 {
+    pub const fn new(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
+        Pose2 {
+            x_m,
+            y_m,
+            theta_rad,
+        }
+    }
+}
+
 /// Cumulative encoder counts since start. The seed's encoders are
 /// single-channel: counts only go up, whichever way the wheel turns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -33,14 +33,6 @@ fn read_gz(path: &std::path::Path) -> String {
     text
 }
 
-fn pose(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
-    Pose2 {
-        x_m,
-        y_m,
-        theta_rad,
-    }
-}
-
 fn identity_info(weight: f64) -> [[f64; 3]; 3] {
     [[weight, 0.0, 0.0], [0.0, weight, 0.0], [0.0, 0.0, weight]]
 }
@@ -57,12 +49,12 @@ fn square_truth(laps: usize) -> Vec<Pose2> {
     for _ in 0..laps * 4 {
         for _ in 0..8 {
             let last = *truth.last().expect("non-empty");
-            truth.push(se2::compose(last, pose(0.5, 0.0, 0.0)));
+            truth.push(se2::compose(last, Pose2::new(0.5, 0.0, 0.0)));
         }
         let last = *truth.last().expect("non-empty");
         truth.push(se2::compose(
             last,
-            pose(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+            Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
         ));
     }
     truth
@@ -85,7 +77,7 @@ fn square_graph(truth: &[Pose2], sigma_m: f64, sigma_rad: f64, seed: u64) -> Pos
     graph.add_node(estimate);
     for k in 1..truth.len() {
         let exact = se2::relative(truth[k - 1], truth[k]);
-        let measured = pose(
+        let measured = Pose2::new(
             exact.x_m + noise_m.sample(&mut rng),
             exact.y_m + noise_m.sample(&mut rng),
             exact.theta_rad + noise_rad.sample(&mut rng),
@@ -181,7 +173,10 @@ fn robust_kernel_shrugs_off_a_wrong_loop_closure() {
     bad.add_edge(
         5,
         50,
-        se2::compose(se2::relative(truth[5], truth[50]), pose(3.0, 0.0, 1.0)),
+        se2::compose(
+            se2::relative(truth[5], truth[50]),
+            Pose2::new(3.0, 0.0, 1.0),
+        ),
         identity_info(1e4),
     );
     let kernel = OptimizeOptions {
@@ -207,8 +202,8 @@ fn empty_and_degenerate_graphs_do_not_panic() {
     // Two nodes, no gauge issue, a zero information matrix: LM damps it.
     let mut g = PoseGraph::new();
     g.add_node(Pose2::default());
-    g.add_node(pose(1.0, 0.0, 0.0));
-    g.add_edge(0, 1, pose(2.0, 0.0, 0.0), [[0.0; 3]; 3]);
+    g.add_node(Pose2::new(1.0, 0.0, 0.0));
+    g.add_edge(0, 1, Pose2::new(2.0, 0.0, 0.0), [[0.0; 3]; 3]);
     let r = g.optimize(&OptimizeOptions::default());
     assert!(r.final_chi2.is_finite());
 }

@@ -9,15 +9,18 @@ use std::fmt::Write as _;
 /// Lane spacing of the scaffold's sweep: what the shipped plant missions use.
 const SCAFFOLD_SWEEP_SPACING_M: f64 = 1.5;
 
+/// `name` as a mission name can hold it: a string without quotes or line breaks.
+pub fn mission_name(name: &str) -> String {
+    name.chars()
+        .filter(|c| *c != '"' && *c != '\n' && *c != '\r')
+        .collect()
+}
+
 /// A starting mission named `title` on the map at `map_rel` (as the mission
 /// will write it, relative to the mission file), for the bundle's `places`.
 /// Not yet in `rover fmt` form; the caller formats it.
 pub fn starting_mission(title: &str, map_rel: &str, places_file: &str, places: &Places) -> String {
-    // A mission name is a string without quotes or line breaks.
-    let title: String = title
-        .chars()
-        .filter(|c| *c != '"' && *c != '\n' && *c != '\r')
-        .collect();
+    let title = mission_name(title);
     let mut out = String::new();
     let _ = writeln!(
         out,

@@ -128,30 +128,22 @@ pub fn largest_consistent_set(
 mod tests {
     use super::*;
 
-    fn pose(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
-        Pose2 {
-            x_m,
-            y_m,
-            theta_rad,
-        }
-    }
-
     #[test]
     fn closures_of_one_place_agree_and_a_look_alike_does_not() {
         // Keyframes along x, 0.5 m apart; the robot comes back along the
         // same line: keyframe 20 + i is truly at keyframe i's place, but
         // the chain has drifted 0.6 m in y by then.
         let mut poses: Vec<Pose2> = (0..20)
-            .map(|i| pose(0.5 * f64::from(i), 0.0, 0.0))
+            .map(|i| Pose2::new(0.5 * f64::from(i), 0.0, 0.0))
             .collect();
-        poses.extend((0..20).map(|i| pose(0.5 * f64::from(i), 0.6, 0.0)));
+        poses.extend((0..20).map(|i| Pose2::new(0.5 * f64::from(i), 0.6, 0.0)));
         let travelled: Vec<f64> = (0..40).map(|i| 0.5 * f64::from(i)).collect();
         let travelled = |i: usize, j: usize| (travelled[i] - travelled[j]).abs();
         let opts = LoopClosureOptions::default();
         let truth = |old: usize, new: usize| Hypothesis {
             old,
             new,
-            measurement: pose(0.5 * (new as f64 - 20.0 - old as f64), 0.0, 0.0),
+            measurement: Pose2::new(0.5 * (new as f64 - 20.0 - old as f64), 0.0, 0.0),
         };
         let a = truth(3, 23);
         let b = truth(5, 26);
@@ -160,7 +152,7 @@ mod tests {
         let wrong = Hypothesis {
             old: 11,
             new: 28,
-            measurement: pose(0.0, 0.0, 0.0),
+            measurement: Pose2::new(0.0, 0.0, 0.0),
         };
         assert!(agree(&a, &b, &poses, &travelled, &opts));
         assert!(!agree(&a, &wrong, &poses, &travelled, &opts));

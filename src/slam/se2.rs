@@ -70,39 +70,31 @@ mod tests {
             && wrap(a.theta_rad - b.theta_rad).abs() < 1e-12
     }
 
-    fn pose(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
-        Pose2 {
-            x_m,
-            y_m,
-            theta_rad,
-        }
-    }
-
     #[test]
     fn compose_with_inverse_is_identity() {
-        let a = pose(1.5, -2.0, 2.8);
+        let a = Pose2::new(1.5, -2.0, 2.8);
         assert!(close(compose(a, inverse(a)), Pose2::default()));
         assert!(close(compose(inverse(a), a), Pose2::default()));
     }
 
     #[test]
     fn relative_undoes_compose() {
-        let a = pose(1.0, 2.0, 3.0);
-        let b = pose(-0.5, 0.25, -2.9);
+        let a = Pose2::new(1.0, 2.0, 3.0);
+        let b = Pose2::new(-0.5, 0.25, -2.9);
         assert!(close(relative(a, compose(a, b)), b));
         assert!(close(relative(a, b), compose(inverse(a), b)));
     }
 
     #[test]
     fn quarter_turn_moves_x_to_y() {
-        let a = pose(1.0, 0.0, std::f64::consts::FRAC_PI_2);
-        let p = compose(a, pose(2.0, 0.0, 0.0));
-        assert!(close(p, pose(1.0, 2.0, std::f64::consts::FRAC_PI_2)));
+        let a = Pose2::new(1.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let p = compose(a, Pose2::new(2.0, 0.0, 0.0));
+        assert!(close(p, Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2)));
     }
 
     #[test]
     fn angles_wrap_across_pi() {
-        let p = compose(pose(0.0, 0.0, 3.0), pose(0.0, 0.0, 3.0));
+        let p = compose(Pose2::new(0.0, 0.0, 3.0), Pose2::new(0.0, 0.0, 3.0));
         assert!((p.theta_rad - (6.0 - std::f64::consts::TAU)).abs() < 1e-12);
     }
 }

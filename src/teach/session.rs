@@ -170,20 +170,12 @@ impl Session {
 mod tests {
     use super::*;
 
-    fn pose(x_m: f64, y_m: f64, theta_rad: f64) -> Pose2 {
-        Pose2 {
-            x_m,
-            y_m,
-            theta_rad,
-        }
-    }
-
     #[test]
     fn the_path_keeps_a_pose_per_step_moved_or_turned() {
         let mut s = Session::new("t", "m.yaml", "t.mis", "now", "sim");
         let at = |x, th| PathPoint {
             t_s: 0.0,
-            pose: pose(x, 0.0, th),
+            pose: Pose2::new(x, 0.0, th),
             true_pose: None,
         };
         assert!(s.record(at(0.0, 0.0)));
@@ -206,7 +198,7 @@ mod tests {
         s.mark(
             1.5,
             "u",
-            pose(1.0, 2.0, 0.5),
+            Pose2::new(1.0, 2.0, 0.5),
             None,
             MarkKind::Place {
                 name: "bench".into(),
@@ -216,8 +208,8 @@ mod tests {
         s.mark(
             2.5,
             "u",
-            pose(1.5, 2.0, 0.5),
-            Some(pose(1.5, 2.01, 0.5)),
+            Pose2::new(1.5, 2.0, 0.5),
+            Some(Pose2::new(1.5, 2.01, 0.5)),
             MarkKind::Read {
                 target: ReadTarget::Address("C4:7C:8D:6A:12:01".into()),
                 why: "strongest".into(),
@@ -226,7 +218,7 @@ mod tests {
         s.mark(
             3.0,
             "u",
-            pose(1.5, 2.0, 0.5),
+            Pose2::new(1.5, 2.0, 0.5),
             None,
             MarkKind::Wait { seconds: 10.0 },
         );

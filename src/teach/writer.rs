@@ -32,11 +32,7 @@ pub fn mission_text(session: &Session, places: &Places, map_rel: &str) -> Result
     if session.marks.is_empty() && moved < AT_MARK_M {
         return Err("nothing was taught: no marks, and the robot did not move".into());
     }
-    let name: String = session
-        .name
-        .chars()
-        .filter(|c| *c != '"' && *c != '\n' && *c != '\r')
-        .collect();
+    let name = crate::mission::scaffold::mission_name(&session.name);
     let mut out = String::new();
     let _ = writeln!(
         out,
