@@ -446,6 +446,15 @@ impl Teach<'_> {
                     Err(e) => return Ended::Failed(format!("the terminal: {e}")),
                 }
             }
+            // A device away or failed stops the robot; the session goes on,
+            // so what was marked can still be saved.
+            match self.robot.health() {
+                crate::robot::Health::Ok => {}
+                crate::robot::Health::Holding(why) | crate::robot::Health::Failed(why) => {
+                    self.teleop.apply(Drive::Stop);
+                    self.message = format!("stopped: {why}");
+                }
+            }
             let (l, r) = self.teleop.wheel_speeds(self.profile.wheel_base_m);
             let (l, r) = self.interlock.command(l, r);
             self.commanded = (l, r);
