@@ -94,6 +94,10 @@ pub fn run(args: TeachArgs) -> Outcome {
             return Outcome::Invalid;
         }
     };
+    // Before any port opens or the robot moves.
+    if !std::io::stdin().is_terminal() || !std::io::stdout().is_terminal() {
+        return usage("rover teach needs a terminal to drive from (stdin and stdout are not one)");
+    }
     let profile = RobotProfile::default();
     let (mut robot, what): (Box<dyn Robot>, String) = match &args.robot {
         Some(board) => {
@@ -209,9 +213,6 @@ pub fn run(args: TeachArgs) -> Outcome {
         t0: 0.0,
     };
     teach.t0 = teach.robot.now_s();
-    if !std::io::stdin().is_terminal() || !std::io::stdout().is_terminal() {
-        return usage("rover teach needs a terminal to drive from (stdin and stdout are not one)");
-    }
     let mut terminal = match ratatui::try_init() {
         Ok(t) => t,
         Err(e) => {
