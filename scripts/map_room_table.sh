@@ -6,8 +6,17 @@
 # Worlds: $WORLDS (default the plant and the seed room).
 set -uo pipefail
 cd "$(dirname "$0")/.."
-rover="${ROVER:-target/release/rover}"
+rover="$(realpath "${ROVER:-target/release/rover}")"
 worlds="${WORLDS:-maps/plant.world.yaml maps/seed-room.world.yaml}"
+# The survey saves its map beside the bundles (../maps/survey.yaml): run it
+# in a copy, so the checkout's maps/ gets no survey that `rover check`
+# would then warn about, and its runs/ stays empty.
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+mkdir -p "$work/missions"
+cp -r maps "$work/maps"
+cp missions/survey.mis "$work/missions/"
+cd "$work"
 seeds=("$@")
 [ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)
 printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s %7s\n' \
