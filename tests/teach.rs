@@ -340,6 +340,20 @@ fn bad_teach_input_is_refused_with_its_reason() {
     let r = run(&["teach", "missions/a.mis"]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--map"), "{}", r.stderr);
+    let r = run(&[
+        "teach",
+        "missions/a.mis",
+        "--map",
+        "maps/plant.yaml",
+        "--lidar",
+        "scip:/dev/null",
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(
+        r.stderr.contains("--lidar comes with --robot"),
+        "{}",
+        r.stderr
+    );
     let r = run(&["teach", "missions/a.txt", "--map", "maps/plant.yaml"]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("ends in .mis"), "{}", r.stderr);

@@ -64,6 +64,9 @@ pub fn run(args: TeachArgs) -> Outcome {
             args.mission.display()
         ));
     }
+    if args.lidar.is_some() && args.robot.is_none() {
+        return usage("--lidar comes with --robot serial:PORT (the real robot)");
+    }
     if let Some(file) = &args.recover {
         return recover(&args, file);
     }
