@@ -90,8 +90,11 @@ pub fn run(args: TeachArgs) -> Outcome {
         }
     };
     let places_file = places_path(&map_path);
-    let places = match Places::load(&places_file) {
-        Ok(p) => p,
+    // Read once: the text is what a later edit is compared with.
+    let loaded = crate::yaml::read_text(&places_file, "places file", crate::yaml::MAX_YAML_BYTES)
+        .and_then(|text| Places::parse(&places_file, &text).map(|p| (text, p)));
+    let (places_text, places) = match loaded {
+        Ok(l) => l,
         Err(d) => {
             eprint_diags(&[d], None);
             return Outcome::Invalid;
@@ -209,7 +212,7 @@ pub fn run(args: TeachArgs) -> Outcome {
         session,
         session_file: session_file.clone(),
         places_file,
-        places_text: std::fs::read_to_string(places_path(&map_path)).unwrap_or_default(),
+        places_text,
         places,
         prompt: None,
         message: "drive with the arrows or WASD; m marks a waypoint; q saves".into(),
@@ -675,9 +678,8 @@ impl Teach<'_> {
         places_edit::check_name(name).map_err(AddPlace::Retry)?;
         let file = &self.places_file;
         // Re-read: someone may have edited the file during the session.
-        let text = std::fs::read_to_string(file).map_err(|e| {
-            AddPlace::Failed(format!("cannot read it: {}", crate::yaml::io_reason(&e)))
-        })?;
+        let text = crate::yaml::read_text(file, "places file", crate::yaml::MAX_YAML_BYTES)
+            .map_err(|d| AddPlace::Failed(d.message))?;
         let changed = text != self.places_text;
         let before = Places::parse(file, &text)
             .map_err(|d| AddPlace::Failed(format!("it no longer reads: {}", d.message)))?;
