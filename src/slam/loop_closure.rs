@@ -360,15 +360,18 @@ impl ScoreField {
         if width.saturating_mul(height) > 16_000_000 {
             return None;
         }
-        let mut hit = vec![false; width * height];
-        let mut cells = Vec::new();
-        for p in points {
-            let cx = ((p.x_m - origin[0]) / res) as usize;
-            let cy = ((p.y_m - origin[1]) / res) as usize;
-            if cx < width && cy < height && !std::mem::replace(&mut hit[cy * width + cx], true) {
-                cells.push((cx as i64, cy as i64));
-            }
-        }
+        let mut cells: Vec<(i64, i64)> = points
+            .iter()
+            .map(|p| {
+                (
+                    ((p.x_m - origin[0]) / res) as i64,
+                    ((p.y_m - origin[1]) / res) as i64,
+                )
+            })
+            .filter(|&(cx, cy)| (cx as usize) < width && (cy as usize) < height)
+            .collect();
+        cells.sort_unstable_by_key(|&(cx, cy)| (cy, cx));
+        cells.dedup();
         // exp(−d²/2σ²) of the distance (in cells) to the nearest hit cell,
         // out to the margin: each hit cell stamps its disc with max. The
         // field used to be a full Euclidean distance transform plus an exp
@@ -376,26 +379,43 @@ impl ScoreField {
         // values within the margin are the same, past it they were < 4e-6.
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
         let r = (margin_m / res).ceil() as i64;
-        let disc: Vec<(i64, i64, f32)> = (-r..=r)
-            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
-            .filter(|&(dx, dy)| dx * dx + dy * dy <= r * r)
-            .map(|(dx, dy)| (dx, dy, (-((dx * dx + dy * dy) as f64) * k).exp() as f32))
+        // The disc as one run of values per row (dy, first dx, values), so
+        // each stamp is a few slice maxima the compiler vectorises.
+        let disc: Vec<(i64, i64, Vec<f32>)> = (-r..=r)
+            .map(|dy| {
+                let half = ((r * r - dy * dy) as f64).sqrt().floor() as i64;
+                let values = (-half..=half)
+                    .map(|dx| (-((dx * dx + dy * dy) as f64) * k).exp() as f32)
+                    .collect();
+                (dy, -half, values)
+            })
             .collect();
-        let mut score = vec![0.0f32; width * height];
+        // The score is kept padded as its levels are (see `max_pool_levels`).
+        let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
+        let pad = ((1 << LEVELS) - 1) * step_cells;
         let (w, h) = (width as i64, height as i64);
+        let pw = w + pad;
+        let mut score = vec![0.0f32; (pw * (h + pad)) as usize];
         for &(cx, cy) in &cells {
-            for &(dx, dy, v) in &disc {
-                let (x, y) = (cx + dx, cy + dy);
-                if x >= 0 && y >= 0 && x < w && y < h {
-                    let c = &mut score[(y * w + x) as usize];
-                    if v > *c {
-                        *c = v;
-                    }
+            for (dy, dx0, values) in &disc {
+                let y = cy + dy;
+                if y < 0 || y >= h {
+                    continue;
+                }
+                let x0 = cx + dx0;
+                let (lo, hi) = (x0.max(0), (x0 + values.len() as i64).min(w));
+                if lo >= hi {
+                    continue;
+                }
+                let row = ((y + pad) * pw + pad) as usize;
+                let cells = &mut score[row + lo as usize..row + hi as usize];
+                let values = &values[(lo - x0) as usize..(hi - x0) as usize];
+                for (c, &v) in cells.iter_mut().zip(values) {
+                    *c = if v > *c { v } else { *c };
                 }
             }
         }
-        let step_cells = (opts.window_step_m / res).round().max(1.0) as i64;
-        let (levels, pad) = max_pool_levels(&score, width, height, step_cells);
+        let levels = max_pool_levels(&score, pw as usize, (h + pad) as usize, step_cells);
         Some(ScoreField {
             origin,
             resolution_m: res,
@@ -409,11 +429,14 @@ impl ScoreField {
     }
 
     /// The sum of `map` at `cells` shifted by (ox, oy); cells off the map score 0.
+    // Not inlined: inside the search its accumulator was kept on the stack.
+    #[inline(never)]
     fn total(map: &[f32], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let mut total = 0.0f32;
         for &(cx, cy) in cells {
             let (x, y) = (cx + ox, cy + oy);
-            if x >= 0 && y >= 0 && x < width && y < height {
+            // One unsigned test per axis covers both ends.
+            if (x as u64) < (width as u64) && (y as u64) < (height as u64) {
                 total += map[(y * width + x) as usize];
             }
         }
@@ -464,71 +487,60 @@ impl ScoreField {
     }
 
     fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
-        Self::total(
-            &self.score,
-            self.width as i64,
-            self.height as i64,
-            cells,
-            ox,
-            oy,
-        )
+        self.padded_total(&self.score, cells, ox, oy)
+    }
+
+    /// [`Self::total`] on one of the padded arrays (`score` or a level).
+    fn padded_total(&self, map: &[f32], cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        Self::total(map, w, h, cells, ox + self.pad, oy + self.pad)
     }
 
     /// At least [`Self::score_at`] for every offset of the level-`level`
     /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
     fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
-        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(
-            &self.levels[level - 1],
-            w,
-            h,
-            cells,
-            ox + self.pad,
-            oy + self.pad,
-        )
+        self.padded_total(&self.levels[level - 1], cells, ox, oy)
     }
 }
 
-/// `score` max-pooled for every level of [`LEVELS`] (see
-/// [`ScoreField::levels`]), each padded by `pad` = (2^LEVELS − 1)·step cells
-/// below and left. Level h is the max of four level-(h − 1) values, its
-/// sub-blocks 2^(h−1)·step cells apart, so each level costs four reads a cell.
-fn max_pool_levels(score: &[f32], width: usize, height: usize, step: i64) -> (Vec<Vec<f32>>, i64) {
-    let pad = ((1 << LEVELS) - 1) * step;
-    let (w, h) = (width as i64, height as i64);
-    let (pw, ph) = (w + pad, h + pad);
-    // Level 0, padded: `score` itself.
-    let mut below = vec![0.0f32; (pw * ph) as usize];
-    for y in 0..h {
-        let row = (y * w) as usize;
-        let to = ((y + pad) * pw + pad) as usize;
-        below[to..to + width].copy_from_slice(&score[row..row + width]);
-    }
-    let mut levels = Vec::with_capacity(LEVELS);
+/// `score` (`pw` × `ph` cells, padded by `pad` = (2^LEVELS − 1)·step
+/// cells below and left, where a block may still reach in) max-pooled for
+/// every level of [`LEVELS`] (see [`ScoreField::levels`]). Level h is the
+/// max of four level-(h − 1) values, its sub-blocks 2^(h−1)·step cells
+/// apart: a max along rows, then one along columns.
+fn max_pool_levels(score: &[f32], pw: usize, ph: usize, step: i64) -> Vec<Vec<f32>> {
+    // Whole-slice maxima (past the edge the max is of the one value
+    // inside, the scores being ≥ 0), so the loops vectorise: a four-read
+    // loop with a bounds test per read was most of a submap's cost.
+    let max_into = |out: &mut [f32], a: &[f32], b: &[f32]| {
+        for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+            *o = if b > a { b } else { a };
+        }
+    };
+    let mut across = vec![0.0f32; pw * ph];
+    let mut levels: Vec<Vec<f32>> = Vec::with_capacity(LEVELS);
     for level in 1..=LEVELS {
-        let s = (1i64 << (level - 1)) * step;
-        let at = |m: &[f32], x: i64, y: i64| {
-            if x < pw && y < ph {
-                m[(y * pw + x) as usize]
-            } else {
-                0.0
-            }
-        };
-        let mut next = vec![0.0f32; (pw * ph) as usize];
+        let below = levels.last().map_or(score, Vec::as_slice);
+        let s = ((1usize << (level - 1)) * step as usize).min(pw);
         for y in 0..ph {
-            for x in 0..pw {
-                next[(y * pw + x) as usize] = at(&below, x, y)
-                    .max(at(&below, x + s, y))
-                    .max(at(&below, x, y + s))
-                    .max(at(&below, x + s, y + s));
+            let row = &below[y * pw..(y + 1) * pw];
+            let out = &mut across[y * pw..(y + 1) * pw];
+            max_into(&mut out[..pw - s], &row[..pw - s], &row[s..]);
+            out[pw - s..].copy_from_slice(&row[pw - s..]);
+        }
+        let mut next = vec![0.0f32; pw * ph];
+        for y in 0..ph {
+            let out = &mut next[y * pw..(y + 1) * pw];
+            let here = &across[y * pw..(y + 1) * pw];
+            if y + s < ph {
+                max_into(out, here, &across[(y + s) * pw..(y + s + 1) * pw]);
+            } else {
+                out.copy_from_slice(here);
             }
         }
-        levels.push(std::mem::replace(&mut below, next));
+        levels.push(next);
     }
-    // `levels` holds levels 0..LEVELS − 1: shift out level 0, keep the last.
-    levels.remove(0);
-    levels.push(below);
-    (levels, pad)
+    levels
 }
 
 /// Coarse-to-fine check that the new keyframe's points (robot frame) fit
