@@ -43,6 +43,12 @@ const COAST_WEIGHT: f64 = 2.0;
 /// be bumped twice.
 const BUMP_AHEAD_M: f64 = 0.22;
 const BUMP_MARK_RADIUS_M: f64 = 0.08;
+/// A frontier chosen this often (goals within [`ExploreParams`]'s exclusion
+/// radius of each other) without being cleared is not chosen again. On the
+/// plant's seed 4 the live map's small frontiers (scan noise, recast after
+/// closures) kept reappearing and being given up unreached from afar, and
+/// exploration ran out its 30 min. Not in the seed.
+const MAX_GOAL_TRIES: usize = 3;
 /// Turn on the spot at each goal, to see behind (the lidar covers 240°).
 const LOOK_ROUND_RAD: f64 = std::f64::consts::TAU;
 type Ctx<'a> = ExecContext<'a>;
@@ -79,6 +85,8 @@ pub struct MapRoom {
     /// The mapper's map, as of the last goal choice or replan.
     map: Option<OccupancyGrid>,
     excluded: Vec<(f64, f64)>,
+    /// Goals chosen so far, and how often one near each was chosen.
+    tried: Vec<((f64, f64), usize)>,
     /// Where the bumper pressed, map frame: marked occupied in `map`.
     bumps_m: Vec<(f64, f64)>,
     goals_reached: usize,
@@ -131,6 +139,7 @@ impl MapRoom {
             truth_origin: None,
             map: None,
             excluded: Vec::new(),
+            tried: Vec::new(),
             bumps_m: Vec::new(),
             goals_reached: 0,
             distance_m: 0.0,
@@ -260,6 +269,25 @@ impl MapRoom {
             return self.finish(ctx);
         };
         let goal_m = f.goal_m;
+        let near = |p: &(f64, f64)| (p.0 - goal_m.0).hypot(p.1 - goal_m.1) < params.exclude_radius_m;
+        let tries = match self.tried.iter_mut().find(|(p, _)| near(p)) {
+            Some((_, n)) => {
+                *n += 1;
+                *n
+            }
+            None => {
+                self.tried.push((goal_m, 1));
+                1
+            }
+        };
+        if tries > MAX_GOAL_TRIES {
+            self.excluded.push(goal_m);
+            return Status::Running;
+        }
+        ctx.record.run.trace(&serde_json::json!({
+            "t": ctx.now_s(), "event": "frontier", "goal_m": [goal_m.0, goal_m.1],
+            "cells": f.cells.len(), "cost_m": f.cost_m, "frontiers": frontiers.len(),
+        }));
         let Some(path) = grid_astar(&t, from, f.goal) else {
             self.excluded.push(goal_m);
             return Status::Running;
@@ -544,6 +572,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         }));
         self.map = None;
         self.excluded.clear();
+        self.tried.clear();
         self.bumps_m.clear();
         self.goals_reached = 0;
         self.distance_m = 0.0;

@@ -9,7 +9,7 @@
 use super::MapperKind;
 use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
-use crate::slam::mapper::{Mapper as IcpGraphMapper, MapperOptions};
+use crate::slam::mapper::{MatchPrior, Mapper as IcpGraphMapper, MapperOptions};
 use crate::slam::occupancy::LogOddsGrid;
 use crate::slam::preprocess::PreprocessOptions;
 
@@ -19,7 +19,15 @@ const EXPLORE_SUBMAP_KEYFRAMES: usize = 20;
 const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
-const EXPLORE_MIN_POSE_CONSTRAINT: f64 = 0.02;
+/// The odometry prediction inside each scan match ([`MatchPrior`]): a
+/// pair's distance to its wall is trusted to 3 cm, the prediction to 1 cm
+/// and 0.01 rad a scan (0.1 s; slip is 2 % of ≤ 5.5 cm a scan, slack a few
+/// mm at a reversal). Over seeds 1-5 of the seed room (tuned there; 5 mm
+/// and 0.005 rad did as well on average, worse on seed 2) the mean max pose
+/// error went from 1.03 m to 0.44 m. Not in the seed.
+const EXPLORE_PAIR_SIGMA_M: f64 = 0.03;
+const EXPLORE_PREDICTION_SIGMA_M: f64 = 0.01;
+const EXPLORE_PREDICTION_SIGMA_RAD: f64 = 0.01;
 /// After a loop closure the live map is recast from every scan at most
 /// once in this many scans (10 a second); in between, new scans go into
 /// the map as it stood. Exploring needs the map near the robot, and each
@@ -85,6 +93,16 @@ impl IcpGraph {
         // keyframes by angle would fill the submap with the spin's own
         // (drifting) views, pushing out the ones that anchor it.
         let opts = MapperOptions {
+            // Along a lone wall (the seed room's open middle, the 3.5 m
+            // lidar) the pairs pin only the distance to it, and the match
+            // slid along it by up to half a metre a scan: the robot "stood
+            // still" at full speed. With the odometry's prediction in the
+            // fit, that direction keeps the odometry.
+            match_prior: Some(MatchPrior {
+                point_sigma_m: EXPLORE_PAIR_SIGMA_M,
+                sigma_m: EXPLORE_PREDICTION_SIGMA_M,
+                sigma_rad: EXPLORE_PREDICTION_SIGMA_RAD,
+            }),
             keyframe_angle_rad: EXPLORE_KEYFRAME_ANGLE_RAD,
             submap_keyframes: EXPLORE_SUBMAP_KEYFRAMES,
             submap_nearby_m: EXPLORE_SUBMAP_NEARBY_M,
@@ -93,12 +111,11 @@ impl IcpGraph {
             // a bumper contact, when the wheels slip).
             max_correction_m: EXPLORE_MAX_CORRECTION_M,
             max_correction_rad: EXPLORE_MAX_CORRECTION_RAD,
-            // In open space the view may be one pillar or one wall: a match
-            // that does not pin the pose slides, and the heading drifts with
-            // it. Keep the odometry instead. Over 5 seeds in the plant and
-            // the seed room, 0.02 took the mean max pose error from 1.8 m
-            // and 2.6 m to 1.1 m and 1.3 m (0.005 and 0.05 did worse).
-            min_pose_constraint: EXPLORE_MIN_POSE_CONSTRAINT,
+            // No `min_pose_constraint` gate: it kept the odometry for all
+            // of a pose a lone wall pins two thirds of (0.02 had taken the
+            // mean max pose error over 5 seeds of both worlds from 1.8 m
+            // and 2.6 m to 1.1 m and 1.3 m before the prediction was in
+            // the fit); with the prediction the pinned part follows the wall.
             // A beam with no return says the room is open that far: in a
             // 10 m room the 3.5 m lidar sees no wall from the middle, and
             // without this the middle stays unknown until driven through.

@@ -54,6 +54,33 @@ pub struct IcpOptions {
     pub error_tolerance: f64,
     /// Fewer pairs than this: no result.
     pub min_pairs: usize,
+    /// A prior on the pose, weighed with the pairs in every step.
+    pub prior: Option<IcpPrior>,
+}
+
+/// A Gaussian prior on the aligned pose (a motion model's prediction): in a
+/// direction the pairs do not pin (along a lone wall) the fit stays near
+/// it, where without it the Gauss-Newton step there is set by noise and
+/// the scan slides along the wall by up to the correspondence gate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpPrior {
+    pub pose: Pose2,
+    /// Its information in (x, y, θ), in units of one pair's residual
+    /// (1 / m² for a pair's squared distance): (σ_pair / σ_x)², ...
+    pub information: [f64; 3],
+}
+
+impl IcpPrior {
+    /// Its term of the cost at `pose`, and the difference it penalises.
+    fn residual(&self, pose: Pose2) -> (f64, Vector3<f64>) {
+        let d = Vector3::new(
+            pose.x_m - self.pose.x_m,
+            pose.y_m - self.pose.y_m,
+            crate::slam::se2::wrap(pose.theta_rad - self.pose.theta_rad),
+        );
+        let w = self.information;
+        (w[0] * d[0] * d[0] + w[1] * d[1] * d[1] + w[2] * d[2] * d[2], d)
+    }
 }
 
 impl Default for IcpOptions {
@@ -67,6 +94,7 @@ impl Default for IcpOptions {
             step_tolerance_rad: 1e-4,
             error_tolerance: 1e-4,
             min_pairs: 10,
+            prior: None,
         }
     }
 }
@@ -158,6 +186,9 @@ fn pair_up(source: &[ScanPoint], target: &Target, pose: Pose2, opts: &IcpOptions
             None => sum += p.weight * gate2,
         }
     }
+    if let Some(prior) = &opts.prior {
+        sum += prior.residual(pose).0;
+    }
     Pairs {
         list,
         error: if wsum > 0.0 {
@@ -187,7 +218,7 @@ pub fn align(
     let mut converged = false;
     while iterations < opts.max_iterations {
         iterations += 1;
-        let Some(next) = step(&pairs.list, pose, opts.metric) else {
+        let Some(next) = step(&pairs.list, pose, opts.metric, opts.prior.as_ref()) else {
             break;
         };
         let moved_m = (next.x_m - pose.x_m).hypot(next.y_m - pose.y_m);
@@ -246,7 +277,12 @@ pub fn align(
 }
 
 /// One ICP update from the current pairs: the new pose.
-fn step(pairs: &[([f64; 2], ScanPoint, f64)], pose: Pose2, metric: IcpMetric) -> Option<Pose2> {
+fn step(
+    pairs: &[([f64; 2], ScanPoint, f64)],
+    pose: Pose2,
+    metric: IcpMetric,
+    prior: Option<&IcpPrior>,
+) -> Option<Pose2> {
     match metric {
         IcpMetric::PointToPoint => {
             // Weighted means and cross-covariance (seed §6.2).
@@ -294,6 +330,12 @@ fn step(pairs: &[([f64; 2], ScanPoint, f64)], pose: Pose2, metric: IcpMetric) ->
                 let j = Vector3::new(q.nx, q.ny, q.nx * -ry + q.ny * rx);
                 h += j * j.transpose() * *w;
                 g += j * (r * *w);
+            }
+            if let Some(prior) = prior {
+                let (_, d) = prior.residual(pose);
+                let w = Vector3::from(prior.information);
+                h += Matrix3::from_diagonal(&w);
+                g += w.component_mul(&d);
             }
             // A little damping keeps a corridor's sliding direction still.
             let damping = 1e-6 * h.trace().max(1e-12);

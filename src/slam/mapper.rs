@@ -21,7 +21,7 @@
 //! [`Mapper::build_map`] ray-casts every scan into a log-odds grid.
 
 use super::consistency::{self, Hypothesis};
-use super::icp::{self, IcpOptions, Target};
+use super::icp::{self, IcpOptions, IcpPrior, Target};
 use super::loop_closure::{self, LoopClosureOptions, OldSubmap, Rejection};
 use super::occupancy::{LogOddsGrid, OccupancyOptions};
 use super::pose_graph::{OptimizeOptions, PoseGraph, RobustEdges, RobustKernel};
@@ -70,6 +70,10 @@ pub struct MapperOptions {
     /// ...and it pins the whole pose at least this well
     /// ([`icp::IcpResult::min_pose_constraint`]); 0 turns the test off.
     pub min_pose_constraint: f64,
+    /// Weigh the prediction in each match ([`icp::IcpPrior`]): a direction
+    /// the scan pins follows the walls, one it does not (along a lone wall)
+    /// stays with the prediction. `None`: the walls alone.
+    pub match_prior: Option<MatchPrior>,
     /// `None`: no loop closure (scan matching alone).
     pub loop_closure: Option<LoopClosureOptions>,
     /// Standard deviation of a scan-matched edge (odometry and loop alike).
@@ -101,6 +105,7 @@ impl Default for MapperOptions {
             max_correction_m: 1.0,
             max_correction_rad: 0.5,
             min_pose_constraint: 0.0,
+            match_prior: None,
             loop_closure: Some(LoopClosureOptions::default()),
             edge_sigma_m: 0.05,
             edge_sigma_rad: 1f64.to_radians(),
@@ -116,6 +121,17 @@ impl Default for MapperOptions {
             occupancy: OccupancyOptions::default(),
         }
     }
+}
+
+/// How much a scan match's pairs and the prediction are trusted
+/// ([`MapperOptions::match_prior`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchPrior {
+    /// Standard deviation of one matched point's distance to its line.
+    pub point_sigma_m: f64,
+    /// Standard deviation of the prediction, per scan.
+    pub sigma_m: f64,
+    pub sigma_rad: f64,
 }
 
 /// What happened to one scan.
@@ -398,18 +414,34 @@ impl Mapper {
     }
 
     fn match_submap(&self, features: &[ScanPoint], predicted: Pose2) -> Option<Pose2> {
-        let coarse = icp::align(features, &self.submap, predicted, &self.opts.icp)?;
-        let fine_opts = IcpOptions {
-            max_correspondence_m: self.opts.fine_correspondence_m,
+        let prior = self.opts.match_prior.map(|m| {
+            let pair = m.point_sigma_m.powi(2);
+            IcpPrior {
+                pose: predicted,
+                information: [
+                    pair / m.sigma_m.powi(2),
+                    pair / m.sigma_m.powi(2),
+                    pair / m.sigma_rad.powi(2),
+                ],
+            }
+        });
+        let coarse_opts = IcpOptions {
+            prior,
             ..self.opts.icp
         };
+        let coarse = icp::align(features, &self.submap, predicted, &coarse_opts)?;
+        let fine_opts = IcpOptions {
+            max_correspondence_m: self.opts.fine_correspondence_m,
+            ..coarse_opts
+        };
         let fine = icp::align(features, &self.submap, coarse.pose, &fine_opts)?;
-        let d = relative(predicted, fine.pose);
+        let pose = fine.pose;
+        let d = relative(predicted, pose);
         (fine.inlier_fraction >= self.opts.min_inlier_fraction
             && fine.min_pose_constraint >= self.opts.min_pose_constraint
             && d.x_m.hypot(d.y_m) <= self.opts.max_correction_m
             && d.theta_rad.abs() <= self.opts.max_correction_rad)
-            .then_some(fine.pose)
+            .then_some(pose)
     }
 
     fn information(&self) -> [[f64; 3]; 3] {
