@@ -269,7 +269,8 @@ impl MapRoom {
             return self.finish(ctx);
         };
         let goal_m = f.goal_m;
-        let near = |p: &(f64, f64)| (p.0 - goal_m.0).hypot(p.1 - goal_m.1) < params.exclude_radius_m;
+        let near =
+            |p: &(f64, f64)| (p.0 - goal_m.0).hypot(p.1 - goal_m.1) < params.exclude_radius_m;
         let tries = match self.tried.iter_mut().find(|(p, _)| near(p)) {
             Some((_, n)) => {
                 *n += 1;

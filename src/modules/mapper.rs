@@ -9,7 +9,7 @@
 use super::MapperKind;
 use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
-use crate::slam::mapper::{MatchPrior, Mapper as IcpGraphMapper, MapperOptions};
+use crate::slam::mapper::{Mapper as IcpGraphMapper, MapperOptions, MatchPrior};
 use crate::slam::occupancy::LogOddsGrid;
 use crate::slam::preprocess::PreprocessOptions;
 

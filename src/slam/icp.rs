@@ -79,7 +79,10 @@ impl IcpPrior {
             crate::slam::se2::wrap(pose.theta_rad - self.pose.theta_rad),
         );
         let w = self.information;
-        (w[0] * d[0] * d[0] + w[1] * d[1] * d[1] + w[2] * d[2] * d[2], d)
+        (
+            w[0] * d[0] * d[0] + w[1] * d[1] * d[1] + w[2] * d[2] * d[2],
+            d,
+        )
     }
 }
 
