@@ -474,4 +474,43 @@ mod tests {
         assert!(t > 0.2, "pillar translation {t}");
         assert!(p < 0.01, "pillar pose {p}");
     }
+
+    /// A lone wall pins the distance to it and nothing along it: with the
+    /// prior, the fit takes the wall's offset and keeps the prediction
+    /// along the wall.
+    #[test]
+    fn prior_holds_the_direction_a_lone_wall_leaves_free() {
+        let wall = |y_m: f64| -> Vec<ScanPoint> {
+            (0..100)
+                .map(|k| ScanPoint {
+                    x_m: -5.0 + 0.1 * k as f64,
+                    y_m,
+                    nx: 0.0,
+                    ny: -1.0,
+                    weight: 1.0,
+                })
+                .collect()
+        };
+        let source: Vec<ScanPoint> = wall(1.0)
+            .into_iter()
+            .filter(|p| p.x_m.abs() < 3.0)
+            .collect();
+        let target = Target::new(wall(1.05));
+        let predicted = Pose2 {
+            x_m: 0.2,
+            y_m: 0.0,
+            theta_rad: 0.01,
+        };
+        let opts = IcpOptions {
+            prior: Some(IcpPrior {
+                pose: predicted,
+                information: [9.0, 9.0, 9.0],
+            }),
+            ..IcpOptions::default()
+        };
+        let r = align(&source, &target, predicted, &opts).unwrap();
+        assert!((r.pose.y_m - 0.05).abs() < 0.01, "{r:?}");
+        assert!((r.pose.x_m - 0.2).abs() < 0.01, "{r:?}");
+        assert!(r.pose.theta_rad.abs() < 0.003, "{r:?}");
+    }
 }
