@@ -117,6 +117,33 @@ impl LogOddsGrid {
         let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
         let (mut x, mut y, mut err) = (x0, y0, dx + dy);
         let steps = dx.max(-dy);
+        let (w, h) = (self.width as i64, self.height as i64);
+        if x0.min(x1) >= 0 && y0.min(y1) >= 0 && x0.max(x1) < w && y0.max(y1) < h {
+            // Both ends on the grid, so every cell between is: step the
+            // index itself (map room recasts every scan after a closure,
+            // half its run time in here).
+            let (lo, hi) = (self.opts.min_log_odds, self.opts.max_log_odds);
+            let miss = self.opts.miss_log_odds;
+            let mut i = (y0 * w + x0) as usize;
+            let (di_x, di_y) = (sx as isize, (sy * w) as isize);
+            for _ in 0..steps {
+                let v = &mut self.log_odds[i];
+                *v = (*v + miss).clamp(lo, hi);
+                let e2 = 2 * err;
+                if e2 >= dy {
+                    err += dy;
+                    i = i.wrapping_add_signed(di_x);
+                }
+                if e2 <= dx {
+                    err += dx;
+                    i = i.wrapping_add_signed(di_y);
+                }
+            }
+            if hit {
+                self.add(x1, y1, self.opts.hit_log_odds);
+            }
+            return;
+        }
         for _ in 0..steps {
             self.add(x, y, self.opts.miss_log_odds);
             let e2 = 2 * err;
