@@ -338,13 +338,15 @@ struct ScoreField {
     resolution_m: f64,
     width: usize,
     height: usize,
+    /// `width` × `height` scores, stored padded by `pad` cells below and
+    /// left as the levels are.
     score: Vec<f32>,
     /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
     /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
     /// `i, j < 2^h`: a bound on any offset of a block of 2^h × 2^h offsets
-    /// starting at c. Each spans `pad` cells more below and left than
-    /// `score`, where a block may still reach in.
+    /// starting at c. Each spans `pad` cells below and left of the
+    /// field, where a block may still reach in.
     levels: Vec<Vec<f32>>,
     pad: i64,
 }
