@@ -4,6 +4,8 @@
 //! the robot is 0.4-0.9 m and up to 8° from where it really is, inside the
 //! closure search window, so only the verification can tell.
 
+mod common;
+
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -18,34 +20,11 @@ use std::path::Path;
 
 /// Scans every 0.1 m and every 10° of turn along `corners`, twice round.
 fn lap(corners: &[(f64, f64)]) -> Vec<Pose2> {
-    let mut out = Vec::new();
     let n = corners.len();
-    for i in 0..2 * n {
-        let (a, b) = (corners[i % n], corners[(i + 1) % n]);
-        let heading = (b.1 - a.1).atan2(b.0 - a.0);
-        if let Some(last) = out.last().copied() {
-            let last: Pose2 = last;
-            let turn = rover::slam::se2::wrap(heading - last.theta_rad);
-            let steps = (turn.abs() / 10f64.to_radians()).ceil() as usize;
-            for s in 1..=steps {
-                out.push(Pose2 {
-                    theta_rad: last.theta_rad + turn * s as f64 / steps as f64,
-                    ..last
-                });
-            }
-        }
-        let len = (b.0 - a.0).hypot(b.1 - a.1);
-        let steps = (len / 0.1).ceil() as usize;
-        for s in 0..steps {
-            let t = s as f64 / steps as f64;
-            out.push(Pose2 {
-                x_m: a.0 + t * (b.0 - a.0),
-                y_m: a.1 + t * (b.1 - a.1),
-                theta_rad: heading,
-            });
-        }
-    }
-    out
+    let round: Vec<(f64, f64)> = (0..=2 * n).map(|i| corners[i % n]).collect();
+    common::turn_and_drive(&round, 10f64.to_radians(), |len_m| {
+        (len_m / 0.1).ceil() as usize
+    })
 }
 
 struct Run {

@@ -3,6 +3,8 @@
 //! loop with drifting odometry, the whole MIT-CSAIL log (its central loop
 //! must close), and the `rover slam` command.
 
+mod common;
+
 use rand::{Rng, SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 use rover::robot::{LaserScan, Pose2};
@@ -231,34 +233,10 @@ fn lap() -> Vec<Pose2> {
         (-5.5, -3.5),
         (0.0, -3.5),
     ];
-    let mut poses = Vec::new();
-    for w in corners.windows(2) {
-        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-        let heading = f64::atan2(y1 - y0, x1 - x0);
-        // Turn in place in 5° steps, then drive in 0.1 m steps.
-        if let Some(last) = poses.last().copied() {
-            let last: Pose2 = last;
-            let turn = rover::slam::se2::wrap(heading - last.theta_rad);
-            let k = (turn.abs() / 5f64.to_radians()).ceil() as usize;
-            for j in 1..=k {
-                poses.push(Pose2 {
-                    theta_rad: last.theta_rad + turn * j as f64 / k as f64,
-                    ..last
-                });
-            }
-        }
-        let len = f64::hypot(x1 - x0, y1 - y0);
-        let k = (len / 0.1).round() as usize;
-        for j in 0..k {
-            let f = j as f64 / k as f64;
-            poses.push(Pose2 {
-                x_m: x0 + f * (x1 - x0),
-                y_m: y0 + f * (y1 - y0),
-                theta_rad: heading,
-            });
-        }
-    }
-    poses
+    // Turn in place in 5° steps, then drive in 0.1 m steps.
+    common::turn_and_drive(&corners, 5f64.to_radians(), |len_m| {
+        (len_m / 0.1).round() as usize
+    })
 }
 
 /// Runs the mapper over the lap; returns the mean position error (m).

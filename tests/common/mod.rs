@@ -132,3 +132,40 @@ pub fn explore_small_room(dir: &Path) -> (Run, PathBuf) {
     );
     (r, run_dir(&out))
 }
+
+/// Poses along `waypoints`: at each one a turn in place towards the next
+/// in steps of at most `turn_step_rad`, then the leg driven in
+/// `drive_steps(leg length)` equal steps (the last waypoint itself is not
+/// included). What the SLAM tests replay their scans along.
+pub fn turn_and_drive(
+    waypoints: &[(f64, f64)],
+    turn_step_rad: f64,
+    drive_steps: impl Fn(f64) -> usize,
+) -> Vec<rover::robot::Pose2> {
+    use rover::robot::Pose2;
+    let mut poses: Vec<Pose2> = Vec::new();
+    for w in waypoints.windows(2) {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        let heading = f64::atan2(y1 - y0, x1 - x0);
+        if let Some(last) = poses.last().copied() {
+            let turn = rover::slam::se2::wrap(heading - last.theta_rad);
+            let k = (turn.abs() / turn_step_rad).ceil() as usize;
+            for j in 1..=k {
+                poses.push(Pose2 {
+                    theta_rad: last.theta_rad + turn * j as f64 / k as f64,
+                    ..last
+                });
+            }
+        }
+        let k = drive_steps(f64::hypot(x1 - x0, y1 - y0));
+        for j in 0..k {
+            let f = j as f64 / k as f64;
+            poses.push(Pose2 {
+                x_m: x0 + f * (x1 - x0),
+                y_m: y0 + f * (y1 - y0),
+                theta_rad: heading,
+            });
+        }
+    }
+    poses
+}
