@@ -336,10 +336,29 @@ pub struct OldSubmap {
 
 impl OldSubmap {
     pub fn new(points: Vec<ScanPoint>, opts: &LoopClosureOptions) -> OldSubmap {
+        OldSubmap::reusing(points, opts, &mut FieldBuffers::default())
+    }
+
+    /// [`OldSubmap::new`], its field in `buffers`' arrays where they fit.
+    pub fn reusing(
+        points: Vec<ScanPoint>,
+        opts: &LoopClosureOptions,
+        buffers: &mut FieldBuffers,
+    ) -> OldSubmap {
         OldSubmap {
-            field: ScoreField::new(&points, opts),
+            field: ScoreField::new(&points, opts, buffers),
             points,
             target: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// Gives the field's arrays to `buffers` for the next submap.
+    pub fn recycle(self, buffers: &mut FieldBuffers) {
+        if let Some(f) = self.field {
+            buffers.give_f32(f.score);
+            for level in f.levels {
+                buffers.give_u8(level);
+            }
         }
     }
 
@@ -350,9 +369,73 @@ impl OldSubmap {
     /// Approximate heap size, bytes (the mapper bounds its cache by it).
     pub fn bytes(&self) -> usize {
         let field = self.field.as_ref().map_or(0, |f| {
-            4 * (f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>())
+            4 * f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>()
         });
         field + self.points.len() * std::mem::size_of::<ScanPoint>() * 3
+    }
+}
+
+/// Score-field arrays of dropped submaps, for the next ones to reuse: on
+/// MIT-CSAIL half of building a submap was the kernel faulting in fresh
+/// pages for its arrays, which zeroing an old array avoids.
+#[derive(Debug, Default)]
+pub struct FieldBuffers {
+    scores: Vec<Vec<f32>>,
+    bytes: Vec<Vec<u8>>,
+    /// Heap held by both, bytes.
+    held: usize,
+}
+
+/// What [`FieldBuffers`] holds at most, bytes: a few of MIT-CSAIL's
+/// submaps (a build needs one submap's worth, which an eviction gives back).
+const POOL_BYTES: usize = 32 << 20;
+
+impl FieldBuffers {
+    /// An empty array with room for `n`: the smallest pooled one that
+    /// fits, else a new one (growing a pooled one would copy it).
+    fn empty<T>(pool: &mut Vec<Vec<T>>, held: &mut usize, n: usize) -> Vec<T> {
+        let fit = (0..pool.len())
+            .filter(|&i| pool[i].capacity() >= n)
+            .min_by_key(|&i| pool[i].capacity());
+        match fit {
+            Some(i) => {
+                let mut v = pool.swap_remove(i);
+                *held -= v.capacity() * std::mem::size_of::<T>();
+                v.clear();
+                v
+            }
+            None => Vec::with_capacity(n),
+        }
+    }
+
+    fn zeroed<T: Copy>(pool: &mut Vec<Vec<T>>, held: &mut usize, n: usize, zero: T) -> Vec<T> {
+        let mut v = Self::empty(pool, held, n);
+        v.resize(n, zero);
+        v
+    }
+
+    fn give<T>(pool: &mut Vec<Vec<T>>, held: &mut usize, v: Vec<T>) {
+        let bytes = v.capacity() * std::mem::size_of::<T>();
+        if *held + bytes <= POOL_BYTES {
+            *held += bytes;
+            pool.push(v);
+        }
+    }
+
+    fn zeroed_f32(&mut self, n: usize) -> Vec<f32> {
+        Self::zeroed(&mut self.scores, &mut self.held, n, 0.0)
+    }
+
+    fn empty_u8(&mut self, n: usize) -> Vec<u8> {
+        Self::empty(&mut self.bytes, &mut self.held, n)
+    }
+
+    fn give_f32(&mut self, v: Vec<f32>) {
+        Self::give(&mut self.scores, &mut self.held, v);
+    }
+
+    fn give_u8(&mut self, v: Vec<u8>) {
+        Self::give(&mut self.bytes, &mut self.held, v);
     }
 }
 
@@ -376,15 +459,21 @@ struct ScoreField {
     /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
     /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
-    /// `i, j < 2^h`: a bound on any offset of a block of 2^h × 2^h offsets
-    /// starting at c. Each spans `pad` cells below and left of the
-    /// field, where a block may still reach in.
-    levels: Vec<Vec<f32>>,
+    /// `i, j < 2^h`, in 255ths rounded up: a bound on any offset of a block
+    /// of 2^h × 2^h offsets starting at c. Each spans `pad` cells below and
+    /// left of the field, where a block may still reach in. A byte, not an
+    /// f32: building the four levels (and faulting in their pages) was most
+    /// of a submap's cost, and the bound only has to stay above the score.
+    levels: Vec<Vec<u8>>,
     pad: i64,
 }
 
 impl ScoreField {
-    fn new(points: &[ScanPoint], opts: &LoopClosureOptions) -> Option<ScoreField> {
+    fn new(
+        points: &[ScanPoint],
+        opts: &LoopClosureOptions,
+        buffers: &mut FieldBuffers,
+    ) -> Option<ScoreField> {
         let margin_m = FIELD_MARGIN_M;
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in points {
@@ -436,7 +525,7 @@ impl ScoreField {
         let pad = ((1 << LEVELS) - 1) * step_cells;
         let (w, h) = (width as i64, height as i64);
         let pw = w + pad;
-        let mut score = vec![0.0f32; (pw * (h + pad)) as usize];
+        let mut score = buffers.zeroed_f32((pw * (h + pad)) as usize);
         for &(cx, cy) in &cells {
             for (dy, dx0, values) in &disc {
                 let y = cy + dy;
@@ -456,7 +545,10 @@ impl ScoreField {
                 }
             }
         }
-        let levels = max_pool_levels(&score, pw as usize, (h + pad) as usize, step_cells);
+        let mut bytes = buffers.empty_u8(score.len());
+        quantise_up(&score, &mut bytes);
+        let levels = max_pool_levels(&bytes, pw as usize, (h + pad) as usize, step_cells, buffers);
+        buffers.give_u8(bytes);
         Some(ScoreField {
             origin,
             resolution_m: res,
@@ -479,6 +571,19 @@ impl ScoreField {
             // One unsigned test per axis covers both ends.
             if (x as u64) < (width as u64) && (y as u64) < (height as u64) {
                 total += map[(y * width + x) as usize];
+            }
+        }
+        total
+    }
+
+    /// [`Self::total`] of a level (255ths), exact in integers.
+    #[inline(never)]
+    fn total_u8(map: &[u8], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> u32 {
+        let mut total = 0u32;
+        for &(cx, cy) in cells {
+            let (x, y) = (cx + ox, cy + oy);
+            if (x as u64) < (width as u64) && (y as u64) < (height as u64) {
+                total += u32::from(map[(y * width + x) as usize]);
             }
         }
         total
@@ -528,20 +633,32 @@ impl ScoreField {
     }
 
     fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
-        self.padded_total(&self.score, cells, ox, oy)
-    }
-
-    /// [`Self::total`] on one of the padded arrays (`score` or a level).
-    fn padded_total(&self, map: &[f32], cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(map, w, h, cells, ox + self.pad, oy + self.pad)
+        Self::total(&self.score, w, h, cells, ox + self.pad, oy + self.pad)
     }
 
     /// At least [`Self::score_at`] for every offset of the level-`level`
     /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
     fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
-        self.padded_total(&self.levels[level - 1], cells, ox, oy)
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        let sum = Self::total_u8(&self.levels[level - 1], w, h, cells, ox + self.pad, oy + self.pad);
+        // Each byte is at least 255 × its cell's score; the margin covers
+        // the rounding of `score_at`'s f32 sum.
+        (f64::from(sum) / 255.0 + BOUND_MARGIN) as f32
     }
+}
+
+/// A level's bound is raised by this over its 255ths' sum, far more than
+/// the f32 rounding of a sum of a few hundred scores.
+const BOUND_MARGIN: f64 = 1e-3;
+
+/// Scores in 255ths, rounded up (0 stays 0), appended to `out`.
+fn quantise_up(score: &[f32], out: &mut Vec<u8>) {
+    out.extend(
+        score
+            .iter()
+            .map(|&v| ((v * 255.0) as i32 + i32::from(v > 0.0)).min(255) as u8),
+    );
 }
 
 /// `score` (`pw` × `ph` cells, padded by `pad` = (2^LEVELS − 1)·step
@@ -549,38 +666,43 @@ impl ScoreField {
 /// every level of [`LEVELS`] (see [`ScoreField::levels`]). Level h is the
 /// max of four level-(h − 1) values, its sub-blocks 2^(h−1)·step cells
 /// apart: a max along rows, then one along columns.
-fn max_pool_levels(score: &[f32], pw: usize, ph: usize, step: i64) -> Vec<Vec<f32>> {
+fn max_pool_levels(
+    score: &[u8],
+    pw: usize,
+    ph: usize,
+    step: i64,
+    buffers: &mut FieldBuffers,
+) -> Vec<Vec<u8>> {
     // Whole-slice maxima (past the edge the max is of the one value
     // inside, the scores being ≥ 0), so the loops vectorise: a four-read
-    // loop with a bounds test per read was most of a submap's cost.
-    let max_into = |out: &mut [f32], a: &[f32], b: &[f32]| {
-        for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-            *o = if b > a { b } else { a };
-        }
+    // loop with a bounds test per read was most of a submap's cost. Each
+    // array is appended to, row by row, so none needs zeroing first.
+    let max_onto = |out: &mut Vec<u8>, a: &[u8], b: &[u8]| {
+        out.extend(a.iter().zip(b).map(|(&a, &b)| a.max(b)));
     };
-    let mut across = vec![0.0f32; pw * ph];
-    let mut levels: Vec<Vec<f32>> = Vec::with_capacity(LEVELS);
+    let mut across = buffers.empty_u8(pw * ph);
+    let mut levels: Vec<Vec<u8>> = Vec::with_capacity(LEVELS);
     for level in 1..=LEVELS {
         let below = levels.last().map_or(score, Vec::as_slice);
         let s = ((1usize << (level - 1)) * step as usize).min(pw);
+        across.clear();
         for y in 0..ph {
             let row = &below[y * pw..(y + 1) * pw];
-            let out = &mut across[y * pw..(y + 1) * pw];
-            max_into(&mut out[..pw - s], &row[..pw - s], &row[s..]);
-            out[pw - s..].copy_from_slice(&row[pw - s..]);
+            max_onto(&mut across, &row[..pw - s], &row[s..]);
+            across.extend_from_slice(&row[pw - s..]);
         }
-        let mut next = vec![0.0f32; pw * ph];
+        let mut next = buffers.empty_u8(pw * ph);
         for y in 0..ph {
-            let out = &mut next[y * pw..(y + 1) * pw];
             let here = &across[y * pw..(y + 1) * pw];
             if y + s < ph {
-                max_into(out, here, &across[(y + s) * pw..(y + s + 1) * pw]);
+                max_onto(&mut next, here, &across[(y + s) * pw..(y + s + 1) * pw]);
             } else {
-                out.copy_from_slice(here);
+                next.extend_from_slice(here);
             }
         }
         levels.push(next);
     }
+    buffers.give_u8(across);
     levels
 }
 
@@ -597,7 +719,8 @@ pub fn verify(
     }
     // Step 2: correlative search over the window.
     let field = old.field.as_ref().ok_or(Rejection::TooFewPoints)?;
-    let (start, search_score) = correlative_search(field, new_points, guess, opts);
+    let (start, search_score) =
+        correlative_search(field, new_points, guess, opts).ok_or(Rejection::LowScore)?;
     if search_score < opts.min_search_score {
         return Err(Rejection::LowScore);
     }
@@ -642,13 +765,15 @@ pub fn verify(
 /// four sub-blocks, best bound first, depth first, and any block whose
 /// bound does not beat the best score so far is dropped. The answer is the
 /// exhaustive search's; ties go to the smaller correction. With it comes
-/// its score per scored point.
+/// its score per scored point. The search starts from a best score just
+/// under `min_search_score`, so a block that could not pass the pre-check
+/// is dropped at once; `None` when no pose comes near it.
 fn correlative_search(
     field: &ScoreField,
     new_points: &[ScanPoint],
     guess: Pose2,
     opts: &LoopClosureOptions,
-) -> (Pose2, f64) {
+) -> Option<(Pose2, f64)> {
     let stride = new_points.len().div_ceil(opts.max_search_points.max(1));
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
@@ -672,7 +797,12 @@ fn correlative_search(
     }
     // Best bound last: the stack pops it first.
     blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut best = (f64::NEG_INFINITY, guess);
+    let scored = rotated.first().map_or(0, Vec::len).max(1);
+    // Under the pre-check by more than the tie-break penalty and rounding
+    // could take off, so every pose that passes it is still found.
+    let floor = opts.min_search_score * scored as f64 - 0.01;
+    let mut best = (floor, guess);
+    let mut found = false;
     let mut children = Vec::with_capacity(4);
     while let Some((bound, level, kt, kx0, ky0)) = blocks.pop() {
         if f64::from(bound) <= best.0 {
@@ -683,6 +813,7 @@ fn correlative_search(
             let scored = field.offset_score(cells, guess, opts, [kx0, ky0, kt]);
             if scored.0 > best.0 {
                 best = scored;
+                found = true;
             }
             continue;
         }
@@ -706,8 +837,7 @@ fn correlative_search(
         children.sort_by(|a, b| a.0.total_cmp(&b.0));
         blocks.extend_from_slice(&children);
     }
-    let scored = rotated.first().map_or(0, Vec::len).max(1);
-    (best.1, best.0.max(0.0) / scored as f64)
+    found.then(|| (best.1, best.0.max(0.0) / scored as f64))
 }
 
 #[cfg(test)]
@@ -771,7 +901,7 @@ mod tests {
             old.push(point(2.0 + f64::from(i) * 0.05, 1.5));
         }
         let opts = LoopClosureOptions::long_range().widened(40.0);
-        let field = ScoreField::new(&old, &opts).expect("a field");
+        let field = ScoreField::new(&old, &opts, &mut FieldBuffers::default()).expect("a field");
         for trial in 0..20 {
             let truth = Pose2 {
                 x_m: rng.random_range(1.5..4.5),
@@ -807,7 +937,8 @@ mod tests {
                 y_m: truth.y_m + rng.random_range(-2.0..2.0),
                 theta_rad: truth.theta_rad + rng.random_range(-0.4..0.4),
             };
-            let (fast, score) = correlative_search(&field, &new, guess, &opts);
+            let (fast, score) =
+                correlative_search(&field, &new, guess, &opts).expect("a pose over the pre-check");
             let slow = exhaustive_search(&field, &new, guess, &opts);
             assert_eq!(fast, slow, "trial {trial}");
             // Most points are on walls once found: the pre-check passes it.

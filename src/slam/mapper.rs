@@ -276,8 +276,12 @@ struct CachedSubmap {
 /// relative to the old keyframe (metres, radians).
 const STALE_M: f64 = 0.02;
 const STALE_RAD: f64 = 0.005;
-/// The submap cache's budget: MIT-CSAIL's 40 m fields are ~6 MB each.
-const SUBMAP_CACHE_BYTES: usize = 192 << 20;
+/// The submap cache's budget: MIT-CSAIL's 40 m fields are ~2.5 MB each
+/// (f32 scores, byte levels). Its tries reuse submaps within a few
+/// keyframes: 16 MB already gives the same closures as 192 MB did, and a
+/// cache that size is also one whose pages were faulted in once (at 192 MB,
+/// first touches of new submaps were a third of building them).
+const SUBMAP_CACHE_BYTES: usize = 32 << 20;
 
 /// The frame an old keyframe's submap is kept in: at the keyframe, but
 /// turned as the map is. The correlative search's window and grid are then
@@ -402,6 +406,8 @@ pub struct Mapper {
     since_closure: usize,
     /// Old keyframes' submaps built for closure checks, in their frames.
     old_submaps: HashMap<usize, CachedSubmap>,
+    /// Arrays of dropped submaps, for the next ones.
+    field_buffers: loop_closure::FieldBuffers,
     submap_clock: u64,
     /// Offers (indices into `stats.offered`) of the current closure cluster.
     cluster: Vec<usize>,
@@ -433,6 +439,7 @@ impl Mapper {
             path_m: 0.0,
             since_closure: usize::MAX,
             old_submaps: HashMap::new(),
+            field_buffers: loop_closure::FieldBuffers::default(),
             submap_clock: 0,
             cluster: Vec::new(),
             stats: MapperStats::default(),
@@ -665,9 +672,9 @@ impl Mapper {
                         .map(move |f| f.transformed(p))
                 })
                 .collect();
-            let submap = OldSubmap::new(points, lc);
+            let submap = OldSubmap::reusing(points, lc, &mut self.field_buffers);
             self.stats.submaps_built += 1;
-            self.old_submaps.insert(
+            let stale = self.old_submaps.insert(
                 j,
                 CachedSubmap {
                     members,
@@ -675,6 +682,9 @@ impl Mapper {
                     last_used: 0,
                 },
             );
+            if let Some(stale) = stale {
+                stale.submap.recycle(&mut self.field_buffers);
+            }
             self.evict_submaps(j);
         }
         let clock = self.submap_clock;
@@ -697,6 +707,7 @@ impl Mapper {
             };
             if let Some(c) = self.old_submaps.remove(&oldest) {
                 total -= c.submap.bytes();
+                c.submap.recycle(&mut self.field_buffers);
             }
         }
     }
