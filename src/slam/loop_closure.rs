@@ -578,7 +578,14 @@ impl ScoreField {
 
     /// [`Self::total`] of a level (255ths), exact in integers.
     #[inline(never)]
-    fn total_u8(map: &[u8], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> u32 {
+    fn total_u8(
+        map: &[u8],
+        width: i64,
+        height: i64,
+        cells: &[(i64, i64)],
+        ox: i64,
+        oy: i64,
+    ) -> u32 {
         let mut total = 0u32;
         for &(cx, cy) in cells {
             let (x, y) = (cx + ox, cy + oy);
@@ -641,7 +648,14 @@ impl ScoreField {
     /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
     fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        let sum = Self::total_u8(&self.levels[level - 1], w, h, cells, ox + self.pad, oy + self.pad);
+        let sum = Self::total_u8(
+            &self.levels[level - 1],
+            w,
+            h,
+            cells,
+            ox + self.pad,
+            oy + self.pad,
+        );
         // Each byte is at least 255 × its cell's score; the margin covers
         // the rounding of `score_at`'s f32 sum.
         (f64::from(sum) / 255.0 + BOUND_MARGIN) as f32
