@@ -414,3 +414,65 @@ fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
     assert!(built.grid.width_m() > 4.0 && built.grid.height_m() > 3.0);
     assert_eq!(rep["steps"][1]["status"], "done", "{rep}");
 }
+
+#[test]
+fn map_room_sees_the_cable_tray_with_the_camera_and_does_not_bump_it() {
+    // The plant's survey, seed 2: without the floor camera in `map room`
+    // the robot ran into the 8 cm tray (below the lidar) twice.
+    let dir = temp_dir("survey-tray");
+    std::fs::create_dir_all(dir.join("missions")).unwrap();
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    for f in ["plant.yaml", "plant.pgm", "plant.world.yaml"] {
+        std::fs::copy(root().join("maps").join(f), dir.join("maps").join(f)).unwrap();
+    }
+    std::fs::copy(
+        root().join("missions/survey.mis"),
+        dir.join("missions/survey.mis"),
+    )
+    .unwrap();
+    let out = dir.join("runs");
+    let r = rover_in(
+        &dir,
+        &[
+            "exec",
+            "missions/survey.mis",
+            "--sim",
+            "maps/plant.world.yaml",
+            "--seed",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let run = run_dir(&out);
+    let rep = report(&run);
+    assert_eq!(rep["collisions"], 0, "{rep}");
+    // While mapping, the camera marked cells on the tray: the map room's
+    // frame starts at the world's start pose (facing +x there).
+    let world = rover::world::World::load(&dir.join("maps/plant.world.yaml")).unwrap();
+    assert_eq!(world.start.heading_deg, 0.0);
+    let (x0, y0) = (world.start.x_m, world.start.y_m);
+    let tray = world
+        .obstacles
+        .iter()
+        .find(|b| b.name == "cable tray")
+        .unwrap();
+    let mapped_s = rep["mapped"][0]["exploration_s"].as_f64().unwrap();
+    let trace = std::fs::read_to_string(run.join("trace.jsonl")).unwrap();
+    let on_tray = trace
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|e| e["event"] == "camera_obstacle" && e["t"].as_f64().unwrap() <= mapped_s)
+        .flat_map(|e| e["cells_m"].as_array().unwrap().clone())
+        .filter(|c| {
+            let (x, y) = (c[0].as_f64().unwrap() + x0, c[1].as_f64().unwrap() + y0);
+            (x - tray.x_m).abs() < tray.width_m / 2.0 + 0.15
+                && (y - tray.y_m).abs() < tray.depth_m / 2.0 + 0.15
+        })
+        .count();
+    assert!(
+        on_tray >= 3,
+        "{on_tray} camera cells on the tray while mapping"
+    );
+}

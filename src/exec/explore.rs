@@ -7,6 +7,7 @@
 //! In the simulator the map is scored against the true layout.
 
 use super::context::{BACK_OFF_S, ExecContext};
+use super::floor::MappingView;
 use crate::bt::{Action, Status};
 use crate::bundle::Bundle;
 use crate::localize::odometry::wrap_angle;
@@ -15,6 +16,7 @@ use crate::modules::follower::Follower;
 use crate::modules::mapper::{Mapper, MapperStart};
 use crate::modules::planner::PATH_STEP_M;
 use crate::places::Places;
+use crate::plan::ObstacleLayer;
 use crate::plan::frontier::{ExploreParams, explorable, reachable_frontiers};
 use crate::plan::{densify, grid_astar, nearest_free, shortcut};
 use crate::robot::Pose2;
@@ -154,7 +156,7 @@ impl MapRoom {
     fn fail(&mut self, ctx: &mut Ctx, reason: String) -> Status {
         ctx.stop();
         ctx.nav.mapping = false;
-        ctx.nav.floor.paused = false;
+        ctx.nav.floor.mapping = None;
         self.mapper = None;
         self.reason = Some(reason);
         Status::Failure
@@ -182,6 +184,21 @@ impl MapRoom {
         if let Some(mapper) = self.mapper.as_mut() {
             let mut map = mapper.live_map();
             mark_bumps(&mut map, &self.bumps_m);
+            // The camera judges its marks against this map, and they go
+            // onto the copy planned on.
+            let view = ctx.nav.floor.mapping.get_or_insert_with(|| MappingView {
+                grid: map.clone(),
+                layer: ObstacleLayer::new(&map),
+                changed: false,
+            });
+            if (view.layer.width, view.layer.height) != (map.width, map.height) {
+                view.layer = ObstacleLayer::new(&map);
+            }
+            view.grid = map.clone();
+            view.changed = false;
+            for (cx, cy) in view.layer.camera_cells() {
+                map.set(cx, cy, crate::map::OCCUPIED);
+            }
             ctx.record.mcap.map(ctx.link.now_s(), &map);
             self.map = Some(map);
         }
@@ -430,7 +447,9 @@ impl MapRoom {
                     self.state = State::Choose;
                     return Status::Running;
                 }
-                if now >= *replan_at_s {
+                // The camera saw something below the lidar: plan round it now.
+                let seen = ctx.nav.floor.mapping.as_ref().is_some_and(|v| v.changed);
+                if now >= *replan_at_s || seen {
                     // The map grew: keep going while the goal still faces a
                     // frontier and the rest of the path is clear; else choose
                     // again (switching goals on every replan makes the robot
@@ -463,7 +482,7 @@ impl MapRoom {
         let grid = built.grid;
         ctx.nav.set_pose(built.pose);
         ctx.nav.mapping = false;
-        ctx.nav.floor.paused = false;
+        ctx.nav.floor.mapping = None;
         let agreement = match (&ctx.nav.truth_layout, self.truth_origin) {
             (Some(truth), Some(origin)) => {
                 let region = (
@@ -583,7 +602,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
             last_heading_rad: 0.0,
         };
         ctx.nav.mapping = true;
-        ctx.nav.floor.paused = true;
+        ctx.nav.floor.mapping = None;
         ctx.nav.latest_scan = None;
         Status::Running
     }
@@ -595,7 +614,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
     fn on_halted(&mut self, ctx: &mut Ctx<'a>) {
         ctx.stop();
         ctx.nav.mapping = false;
-        ctx.nav.floor.paused = false;
+        ctx.nav.floor.mapping = None;
         self.mapper = None;
         self.state = State::Choose;
     }

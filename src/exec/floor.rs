@@ -37,11 +37,20 @@ pub struct FloorCamera {
     settings: FloorSettings,
     period_s: f64,
     next_frame_s: f64,
-    /// Set by `map room`: its SLAM map, not the obstacle layer, is what it
-    /// plans on, and the layer is replaced when the room is mapped, so the
-    /// frames would be rendered for nothing (a quarter of its wall time).
-    pub paused: bool,
+    /// Set by `map room` while it runs: the camera marks its map instead.
+    pub mapping: Option<MappingView>,
     pub stats: FloorCameraStats,
+}
+
+/// The map `map room` plans on (its live SLAM map with the bumper
+/// contacts), and what the camera saw on it: a cable tray below the
+/// lidar's scan plane is bumped into otherwise.
+#[derive(Debug, Clone)]
+pub struct MappingView {
+    pub grid: crate::map::OccupancyGrid,
+    pub layer: crate::plan::ObstacleLayer,
+    /// The camera marked a cell since `map room` last took the marks.
+    pub changed: bool,
 }
 
 impl FloorCamera {
@@ -51,7 +60,7 @@ impl FloorCamera {
             settings: FloorSettings::from_profile(profile),
             period_s: 1.0 / profile.camera.obstacle_rate_hz,
             next_frame_s: 0.0,
-            paused: false,
+            mapping: None,
             stats: FloorCameraStats::default(),
         }
     }
@@ -77,7 +86,7 @@ impl FloorCamera {
         } else {
             0.0
         };
-        if self.paused || !driving || now_s + early_s + 1e-9 < self.next_frame_s {
+        if !driving || now_s + early_s + 1e-9 < self.next_frame_s {
             return false;
         }
         self.next_frame_s = now_s + self.period_s;
@@ -113,19 +122,28 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
         })
         .collect();
     let nav = &mut ctx.nav;
-    let new = nav.obstacles.add_floor_view(&nav.bundle.map.grid, &rays);
     nav.floor.stats.frames += 1;
-    if !new.is_empty() {
-        nav.floor.stats.cells_marked += new.len() as u64;
-        nav.obstacles_changed = true;
-        let grid = &nav.bundle.map.grid;
-        let cells: Vec<[f64; 2]> = new
-            .iter()
-            .map(|&(cx, cy)| {
-                let (x, y) = grid.cell_to_world(cx, cy);
-                [x, y]
-            })
-            .collect();
+    let (new, grid) = match nav.floor.mapping.as_mut() {
+        Some(view) => {
+            let new = view.layer.add_floor_view(&view.grid, &rays);
+            view.changed |= !new.is_empty();
+            (new, &view.grid)
+        }
+        None => {
+            let new = nav.obstacles.add_floor_view(&nav.bundle.map.grid, &rays);
+            nav.obstacles_changed |= !new.is_empty();
+            (new, &nav.bundle.map.grid)
+        }
+    };
+    let cells: Vec<[f64; 2]> = new
+        .iter()
+        .map(|&(cx, cy)| {
+            let (x, y) = grid.cell_to_world(cx, cy);
+            [x, y]
+        })
+        .collect();
+    nav.floor.stats.cells_marked += new.len() as u64;
+    if !cells.is_empty() {
         let now = ctx.link.now_s();
         ctx.record.run.trace(&serde_json::json!({
             "t": now, "event": "camera_obstacle", "cells_m": cells, "pose": pose,

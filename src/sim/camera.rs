@@ -428,8 +428,11 @@ fn texture(
                     if t >= t0 && t <= t1 {
                         if let Some(bx) = scene.boxes().get(index) {
                             let (nx, ny) = bx.nearest_point(x, y);
-                            let d = (nx - x).hypot(ny - y) / tx::SHADOW_REACH_M;
-                            if d < 1.0 {
+                            // Most floor pixels are out of reach: no root
+                            // for them (hypot was a third of a frame).
+                            let d2 = (nx - x).powi(2) + (ny - y).powi(2);
+                            if d2 < tx::SHADOW_REACH_M.powi(2) {
+                                let d = d2.sqrt() / tx::SHADOW_REACH_M;
                                 shade *= 1.0 - tx::SHADOW_DEPTH * (1.0 - d) * (1.0 - d);
                             }
                         }
