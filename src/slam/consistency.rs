@@ -63,6 +63,30 @@ pub fn pair_chi2(
     if chi2.is_nan() { f64::INFINITY } else { chi2 }
 }
 
+/// The χ² (2 degrees of freedom) of where closure `h` puts its new
+/// keyframe, seen from where the keyframe poses `poses` (a graph already
+/// optimised with the closures `h` is to agree with) have it: its shift,
+/// within two closures' noise and the drift over `path_m`, the path between
+/// `h`'s ends that no admitted closure shortcuts. Individual compatibility
+/// (Neira & Tardós, "Data association in stochastic mapping using the joint
+/// compatibility test", IEEE T-RA 2001), in the new keyframe's frame, where
+/// a scan match's error sits. [`pair_chi2`] closes its loop at the old end
+/// with the same variance in every frame, so a wrong closure's shift and
+/// turn can cancel over the lever to the other closure's keyframes (in the
+/// plant one 0.61 m and 6° off came round to 0.13 m: χ² 7.7 against each
+/// of 13 admitted closures). The turn is the same in every frame, so the
+/// pair test has judged it already.
+pub fn shift_chi2(h: &Hypothesis, poses: &[Pose2], path_m: f64, opts: &LoopClosureOptions) -> f64 {
+    let (Some(&old), Some(&new)) = (poses.get(h.old), poses.get(h.new)) else {
+        return f64::INFINITY;
+    };
+    let d = relative(new, compose(old, h.measurement));
+    let var_m =
+        2.0 * opts.consistency_sigma_m.powi(2) + (opts.drift_sigma_m_per_m * path_m).powi(2);
+    let chi2 = (d.x_m.powi(2) + d.y_m.powi(2)) / var_m;
+    if chi2.is_nan() { f64::INFINITY } else { chi2 }
+}
+
 /// Whether `a` and `b` agree ([`pair_chi2`] under `consistency_chi2`).
 pub fn agree(
     a: &Hypothesis,
@@ -165,5 +189,27 @@ mod tests {
         // Out-of-range keyframes never agree.
         let bad = truth(3, 99);
         assert!(pair_chi2(&a, &bad, &poses, &travelled, &opts).is_infinite());
+        assert!(shift_chi2(&bad, &poses, 1.0, &opts).is_infinite());
+    }
+
+    #[test]
+    fn a_closure_off_where_the_graph_has_its_new_keyframe_does_not_fit() {
+        let opts = LoopClosureOptions::default();
+        let poses = vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(4.0, 3.0, 0.5)];
+        let right = Hypothesis {
+            old: 0,
+            new: 1,
+            measurement: relative(poses[0], poses[1]),
+        };
+        assert!(shift_chi2(&right, &poses, 10.0, &opts) < 1e-12);
+        // 0.3 m off at the new keyframe, 10 m of drift: σ 0.07 m.
+        let off = Hypothesis {
+            measurement: compose(right.measurement, Pose2::new(0.3, 0.0, 0.1)),
+            ..right
+        };
+        let chi2 = shift_chi2(&off, &poses, 10.0, &opts);
+        assert!((chi2 - 0.09 / (2.0 * 0.03f64.powi(2) + 0.05f64.powi(2))).abs() < 1e-9);
+        assert!(chi2 > opts.shift_chi2);
+        assert!(shift_chi2(&off, &poses, f64::INFINITY, &opts) < 1e-12);
     }
 }

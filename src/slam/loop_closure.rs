@@ -87,6 +87,13 @@ pub struct LoopClosureOptions {
     /// The χ² (3 degrees of freedom) two closures must stay under to agree:
     /// 11.34 is the 99 % quantile.
     pub consistency_chi2: f64,
+    /// The χ² (2 degrees of freedom) a closure's shift at its new keyframe
+    /// must stay under, against the graph its confirmed cluster bent
+    /// ([`super::consistency::shift_chi2`]): 13.82 is the 99.9 % quantile.
+    /// At 99 % (9.21) the simulated plant lost the right closure after a
+    /// front-end slip (max error 0.10 m to 0.46 m); every injected wrong
+    /// closure the pair test let through (tests/closures.rs) scored over 15.
+    pub shift_chi2: f64,
 }
 
 impl Default for LoopClosureOptions {
@@ -127,6 +134,7 @@ impl Default for LoopClosureOptions {
             drift_sigma_m_per_m: 0.005,
             drift_sigma_rad_per_m: 0.25f64.to_radians(),
             consistency_chi2: 11.34,
+            shift_chi2: 13.82,
         }
     }
 }
@@ -154,6 +162,10 @@ impl LoopClosureOptions {
             // 3.5 cm left MIT-CSAIL's central loop open).
             min_cluster_size: 2,
             drift_sigma_m_per_m: 0.03,
+            // No shift test: it rejected right closures in the Intel lab
+            // (0.1141 m to 0.1228 m at 13.82, 0.1255 m at 9.21; MIT-CSAIL
+            // kept its 43).
+            shift_chi2: f64::INFINITY,
             ..LoopClosureOptions::default()
         }
     }

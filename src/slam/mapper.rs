@@ -816,10 +816,11 @@ impl Mapper {
             .collect();
         let mut to_admit = Vec::new();
         if !admitted.is_empty() {
-            // A confirmed cluster: agree with every closure admitted from it.
+            // A confirmed cluster: agree with every closure admitted from it,
+            // and with the graph they bent, at the new keyframe.
             let agrees = admitted.iter().all(|&c| {
                 consistency::agree(&this, &hyp(&self.stats.offered[c]), &poses, &path, &lc)
-            });
+            }) && consistency::shift_chi2(&this, &poses, path_m, &lc) <= lc.shift_chi2;
             if !agrees {
                 return self.reject(id, ClosureRejection::Inconsistent);
             }
