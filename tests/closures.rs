@@ -242,7 +242,7 @@ fn wrong_closures_are_rejected_in_the_plant_as_map_room_maps() {
 }
 
 #[test]
-#[ignore = "fails: with the log settings (no odometry in the match) SLAM in the open seed room is 1.14 m off without injected closures, and 1 of 10 wrong closures is accepted (1.33 m)"]
+#[ignore = "fails: with the log settings (no odometry in the match) SLAM in the open seed room is 0.55-1.90 m off without injected closures over the seeds, and 1 of 10 wrong closures is accepted on seeds 4 and 6"]
 fn wrong_closures_are_rejected_in_the_seed_room() {
     check(
         "seed room",
