@@ -476,3 +476,25 @@ fn map_room_sees_the_cable_tray_with_the_camera_and_does_not_bump_it() {
         "{on_tray} camera cells on the tray while mapping"
     );
 }
+
+#[test]
+fn bench_leaves_the_workspace_maps_as_they_were() {
+    // The mission saves its survey over maps/built.yaml: a benchmark of it
+    // must not, as that may be the room's real map.
+    let dir = small_room_workspace("bench-keeps-maps");
+    let kept = std::fs::read(dir.join("maps/room.yaml")).unwrap();
+    std::fs::write(dir.join("maps/built.yaml"), &kept).unwrap();
+    let r = rover_in(
+        &dir,
+        &[
+            "bench",
+            "missions/explore.mis",
+            "--sim",
+            "maps/room.world.yaml",
+        ],
+    );
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert!(r.stdout.contains("missions/explore.mis"), "{}", r.stdout);
+    assert_eq!(std::fs::read(dir.join("maps/built.yaml")).unwrap(), kept);
+    assert!(!dir.join("maps/built.pgm").exists());
+}

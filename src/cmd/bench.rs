@@ -6,6 +6,7 @@ use crate::exec::record::{Outcome as RunOutcome, Report, RunDir};
 use crate::exec::run::{self as run_loop, RunOptions};
 use crate::exit::{Outcome, eprint_diags, read_mission};
 use crate::mission::check::{self, Checked};
+use crate::mission::plan::{Action, PlanStep};
 use crate::source::Source;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -47,7 +48,7 @@ pub fn run(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>) -> Out
     );
     let mut worst = Outcome::Ok;
     for mission in missions {
-        let (source, checked) = match checked_mission(mission) {
+        let (source, checked) = match checked_mission(mission, &scratch) {
             Ok(c) => c,
             Err(o) => return o,
         };
@@ -99,7 +100,7 @@ pub fn run_record(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>)
     );
     let mut worst = Outcome::Ok;
     for mission in missions {
-        let (source, checked) = match checked_mission(mission) {
+        let (source, checked) = match checked_mission(mission, &scratch) {
             Ok(c) => c,
             Err(o) => return o,
         };
@@ -137,13 +138,40 @@ pub fn run_record(missions: &[PathBuf], world: Option<&Path>, seed: Option<u64>)
 }
 
 /// A mission read and checked, its diagnostics printed when it is not valid.
-fn checked_mission(mission: &Path) -> Result<(Source, Checked), Outcome> {
+/// The checked mission, its `map room` steps saving under `scratch`.
+fn checked_mission(mission: &Path, scratch: &Path) -> Result<(Source, Checked), Outcome> {
     let source = read_mission(mission)?;
     match check::check_source(&source) {
-        Ok(c) => Ok((source, c)),
+        Ok(mut c) => {
+            let maps = scratch.join("maps");
+            std::fs::create_dir_all(&maps)
+                .map_err(|e| usage(format!("cannot create {}: {e}", maps.display())))?;
+            save_maps_into(&mut c.plan.steps, &maps);
+            Ok((source, c))
+        }
         Err(diags) => {
             eprint_diags(&diags, Some(&source));
             Err(Outcome::Invalid)
+        }
+    }
+}
+
+/// A benchmark leaves the workspace as it was: `map room` saves into
+/// `dir`, not where the mission says, which may hold the room's real map
+/// (a simulated survey replaced it before).
+fn save_maps_into(steps: &mut [PlanStep], dir: &Path) {
+    for step in steps {
+        if let Action::MapRoom {
+            save_to: Some(path),
+            ..
+        } = &mut step.action
+        {
+            if let Some(name) = path.file_name() {
+                *path = dir.join(name);
+            }
+        }
+        for body in step.action.body_mut() {
+            save_maps_into(body, dir);
         }
     }
 }

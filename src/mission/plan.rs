@@ -201,4 +201,16 @@ impl Action {
             _ => vec![],
         }
     }
+
+    /// [`Action::body`], to change.
+    pub fn body_mut(&mut self) -> Vec<&mut Vec<PlanStep>> {
+        match self {
+            Action::ForEachSensor { body }
+            | Action::Repeat { body, .. }
+            | Action::Retry { body, .. }
+            | Action::Timeout { body, .. } => vec![body],
+            Action::Try { body, otherwise } => vec![body, otherwise],
+            _ => vec![],
+        }
+    }
 }
