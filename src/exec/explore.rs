@@ -186,19 +186,19 @@ impl MapRoom {
             mark_bumps(&mut map, &self.bumps_m);
             // The camera judges its marks against this map, and they go
             // onto the copy planned on.
-            let view = ctx.nav.floor.mapping.get_or_insert_with(|| MappingView {
-                grid: map.clone(),
-                layer: ObstacleLayer::new(&map),
-                changed: false,
-            });
-            if (view.layer.width, view.layer.height) != (map.width, map.height) {
-                view.layer = ObstacleLayer::new(&map);
-            }
-            view.grid = map.clone();
-            view.changed = false;
-            for (cx, cy) in view.layer.camera_cells() {
+            let layer = match ctx.nav.floor.mapping.take() {
+                Some(v) if (v.layer.width, v.layer.height) == (map.width, map.height) => v.layer,
+                _ => ObstacleLayer::new(&map),
+            };
+            let grid = map.clone();
+            for (cx, cy) in layer.camera_cells() {
                 map.set(cx, cy, crate::map::OCCUPIED);
             }
+            ctx.nav.floor.mapping = Some(MappingView {
+                grid,
+                layer,
+                changed: false,
+            });
             ctx.record.mcap.map(ctx.link.now_s(), &map);
             self.map = Some(map);
         }
