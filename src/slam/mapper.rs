@@ -353,25 +353,63 @@ const SAME_WALL_COS: f64 = 0.9;
 /// their mean normal ([`MapperOptions::submap_fuse_m`]).
 fn fuse_copies(points: &[ScanPoint], radius_m: f64) -> Vec<ScanPoint> {
     let cell = |x: f64| (x / radius_m).floor() as i64;
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    for (i, p) in points.iter().enumerate() {
-        grid.entry((cell(p.x_m), cell(p.y_m))).or_default().push(i);
-    }
+    // Points sorted by cell, column-major: a cell's 3 × 3 neighbourhood is
+    // then 3 runs, visited in the order a per-cell lookup would (column,
+    // row, index), so the sums come out the same.
+    let mut order: Vec<(i64, i64, usize)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (cell(p.x_m), cell(p.y_m), i))
+        .collect();
+    order.sort_unstable();
+    let keys: Vec<(i64, i64)> = order.iter().map(|&(x, y, _)| (x, y)).collect();
+    let column = |f: fn(&ScanPoint) -> f64| -> Vec<f64> {
+        order.iter().map(|&(_, _, i)| f(&points[i])).collect()
+    };
+    let (xs, ys) = (column(|p| p.x_m), column(|p| p.y_m));
+    let (nxs, nys) = (column(|p| p.nx), column(|p| p.ny));
+    // Squared distances decide, but within rounding of the radius `hypot`
+    // does (as the definition has it).
+    let r2 = radius_m * radius_m;
+    let (sure_in, sure_out) = (r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9));
     points
         .iter()
         .map(|p| {
             let (cx, cy) = (cell(p.x_m), cell(p.y_m));
-            let (mut sx, mut sy, mut nx, mut ny, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for key in (cx - 1..=cx + 1).flat_map(|x| (cy - 1..=cy + 1).map(move |y| (x, y))) {
-                for &j in grid.get(&key).map_or(&[][..], Vec::as_slice) {
-                    let q = &points[j];
-                    let near = (q.x_m - p.x_m).hypot(q.y_m - p.y_m) <= radius_m;
-                    if near && p.nx * q.nx + p.ny * q.ny > SAME_WALL_COS {
-                        (sx, sy, nx, ny, n) =
-                            (sx + q.x_m, sy + q.y_m, nx + q.nx, ny + q.ny, n + 1.0);
+            let sum = |exact: bool| {
+                let (mut sx, mut sy, mut nx, mut ny, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                let mut unsure = false;
+                for x in cx - 1..=cx + 1 {
+                    let from = keys.partition_point(|&k| k < (x, cy - 1));
+                    let to = from + keys[from..].partition_point(|&k| k <= (x, cy + 1));
+                    for j in from..to {
+                        let (dx, dy) = (xs[j] - p.x_m, ys[j] - p.y_m);
+                        let d2 = dx * dx + dy * dy;
+                        let same = p.nx * nxs[j] + p.ny * nys[j] > SAME_WALL_COS;
+                        let near = if exact && d2 >= sure_in && d2 <= sure_out {
+                            dx.hypot(dy) <= radius_m
+                        } else {
+                            d2 < sure_in
+                        };
+                        unsure |= same & (d2 >= sure_in) & (d2 <= sure_out);
+                        // Without branches: 0 × a point adds nothing.
+                        let k = f64::from(u8::from(near & same));
+                        (sx, sy, nx, ny, n) = (
+                            sx + k * xs[j],
+                            sy + k * ys[j],
+                            nx + k * nxs[j],
+                            ny + k * nys[j],
+                            n + k,
+                        );
                     }
                 }
+                (sx, sy, nx, ny, n, unsure)
+            };
+            let mut s = sum(false);
+            if s.5 {
+                s = sum(true);
             }
+            let (sx, sy, nx, ny, n, _) = s;
             // `p` itself is always among them.
             let len = nx.hypot(ny);
             ScanPoint {
@@ -1198,5 +1236,90 @@ impl Mapper {
         let mut grid = LogOddsGrid::covering(lo, hi, &self.opts.occupancy);
         self.cast_scans(&mut grid, self.scans.iter().zip(poses));
         grid.to_grid()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    fn point(x_m: f64, y_m: f64, nx: f64, ny: f64) -> ScanPoint {
+        ScanPoint {
+            x_m,
+            y_m,
+            nx,
+            ny,
+            weight: 1.0,
+        }
+    }
+
+    /// The definition: every point within the radius on the same wall.
+    fn fuse_by_brute_force(points: &[ScanPoint], radius_m: f64) -> Vec<ScanPoint> {
+        points
+            .iter()
+            .map(|p| {
+                let same: Vec<&ScanPoint> = points
+                    .iter()
+                    .filter(|q| {
+                        (q.x_m - p.x_m).hypot(q.y_m - p.y_m) <= radius_m
+                            && p.nx * q.nx + p.ny * q.ny > SAME_WALL_COS
+                    })
+                    .collect();
+                let n = same.len() as f64;
+                let (nx, ny) = same
+                    .iter()
+                    .fold((0.0, 0.0), |a, q| (a.0 + q.nx, a.1 + q.ny));
+                let len = nx.hypot(ny);
+                point(
+                    same.iter().map(|q| q.x_m).sum::<f64>() / n,
+                    same.iter().map(|q| q.y_m).sum::<f64>() / n,
+                    nx / len,
+                    ny / len,
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn two_copies_of_a_wall_meet_in_the_middle_and_the_corner_stays_apart() {
+        // A wall along x seen twice, 2 cm apart; a wall along y at its end.
+        let mut points = Vec::new();
+        for i in 0..20 {
+            let x = 0.05 * f64::from(i);
+            points.push(point(x, 0.0, 0.0, 1.0));
+            points.push(point(x, 0.02, 0.0, 1.0));
+        }
+        points.push(point(1.0, 0.03, -1.0, 0.0));
+        // Within 6 cm: its neighbours along both copies, both sides alike.
+        let fused = fuse_copies(&points, 0.06);
+        for f in &fused[2..38] {
+            assert!((f.y_m - 0.01).abs() < 1e-12, "{f:?}");
+            assert!((f.ny - 1.0).abs() < 1e-12, "{f:?}");
+        }
+        // The corner's point has only itself on its wall.
+        assert_eq!(fused[40], points[40]);
+    }
+
+    #[test]
+    fn fusing_by_cells_gives_what_the_definition_gives() {
+        let mut rng = StdRng::seed_from_u64(17);
+        let points: Vec<ScanPoint> = (0..600)
+            .map(|_| {
+                let a: f64 = rng.random_range(-3.2..3.2);
+                point(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    a.cos(),
+                    a.sin(),
+                )
+            })
+            .collect();
+        let fused = fuse_copies(&points, 0.1);
+        let expected = fuse_by_brute_force(&points, 0.1);
+        for (f, e) in fused.iter().zip(&expected) {
+            assert!((f.x_m - e.x_m).abs() < 1e-12 && (f.y_m - e.y_m).abs() < 1e-12);
+            assert!((f.nx - e.nx).abs() < 1e-12 && (f.ny - e.ny).abs() < 1e-12);
+        }
     }
 }
