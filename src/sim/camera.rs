@@ -131,6 +131,8 @@ impl CameraModel {
 const NOISE_MIN_LEN: usize = 1 << 14;
 /// Columns painted column-major before they are copied out row-major.
 const STRIP: usize = 8;
+/// Threads a frame's columns are painted on, at most.
+const MAX_THREADS: usize = 4;
 /// Table entries are N(0, 1) × this, as i8.
 const NOISE_SCALE: f32 = 32.0;
 
@@ -149,10 +151,8 @@ pub(crate) struct Camera {
     /// Per row: the floor's Z-depth (0 at and above the horizon).
     floor_z_m: Vec<f64>,
     light_phase: [f64; 3],
-    /// A strip of the image, column-major and planar, while it is painted.
-    strip_rgb: Vec<u32>,
-    strip_depth: Vec<f32>,
-    strip_ids: Vec<u16>,
+    /// Per thread, the buffers its columns are painted in.
+    parts: Vec<RenderPart>,
     /// The turn rate when the latest frame was captured (for motion blur),
     /// and the last physics step's time and pose.
     latest_turn_rad_s: f64,
@@ -295,7 +295,7 @@ fn flat_depth(out: &mut [f32], z: f32, frac: f32, noise: &[i8]) {
 }
 
 /// A column's colours before lighting and noise, one plane per channel.
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
 struct Planar {
     r: Vec<f32>,
     g: Vec<f32>,
@@ -627,9 +627,7 @@ impl Camera {
             columns,
             floor_z_m,
             light_phase,
-            strip_rgb: Vec::new(),
-            strip_depth: Vec::new(),
-            strip_ids: Vec::new(),
+            parts: Vec::new(),
         }
     }
 
@@ -743,62 +741,55 @@ impl Camera {
             &mut visible,
         );
 
+        let want_ids = ids_out.is_some();
+        // Each column's two noise windows, drawn in column order so the
+        // frame is the same however its columns are shared out.
+        let windows: Vec<(usize, usize)> = (0..w).map(|_| (next_window(), next_window())).collect();
+        // The columns in as many parts as there are cores, each painted on
+        // its own thread into its own row-major block, a whole number of
+        // strips wide.
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_THREADS));
+        let part_w = w.div_ceil(threads).div_ceil(STRIP) * STRIP;
+        let mut parts = std::mem::take(&mut self.parts);
+        let n_parts = w.div_ceil(part_w.max(1));
+        parts.resize_with(n_parts, RenderPart::default);
+        let this = &*self;
+        let job = |(i, part): (usize, &mut RenderPart)| {
+            let cols = i * part_w..((i + 1) * part_w).min(w);
+            this.paint_columns(
+                scene, &light, &rows, &visible, cols, &windows, want_ids, part,
+            );
+        };
+        std::thread::scope(|s| {
+            let mut iter = parts.iter_mut().enumerate();
+            let first = iter.next();
+            for p in iter {
+                s.spawn(move || job(p));
+            }
+            if let Some(p) = first {
+                job(p);
+            }
+        });
         let mut rgb = vec![0u8; w * h * 3];
         let mut depth = vec![0f32; w * h];
-        let want_ids = ids_out.is_some();
         let mut ids = if want_ids {
             vec![0u16; w * h]
         } else {
             Vec::new()
         };
-        let mut strip_rgb = std::mem::take(&mut self.strip_rgb);
-        let mut strip_depth = std::mem::take(&mut self.strip_depth);
-        let mut strip_ids = std::mem::take(&mut self.strip_ids);
-        strip_rgb.resize(STRIP * h, 0);
-        strip_depth.resize(STRIP * h, 0.0);
-        strip_ids.resize(STRIP * h, 0);
-        let mut work = ColumnWork::default();
-        let mut px = Planar::default();
-        let salt = self.seed as u32 ^ (self.seed >> 32) as u32;
-        // A strip of columns at a time, so the column buffers stay in the L1
-        // cache while they are painted and copied out row-major.
-        for u0 in (0..w).step_by(STRIP) {
-            let u1 = (u0 + STRIP).min(w);
-            for u in u0..u1 {
-                // Steps 1–3: the spans of rows the column shows.
-                let geo = self.column_spans(scene, &light, u, &visible, &mut work, true);
-                let (colour, noise) = (next_window(), next_window());
-                let lane = (u - u0) * h..(u - u0 + 1) * h;
-                let column = Column {
-                    rgb: &mut strip_rgb[lane.clone()],
-                    depth: &mut strip_depth[lane.clone()],
-                    ids: &mut strip_ids[lane],
-                    noise: &self.noise[colour..colour + h],
-                    depth_noise: &self.noise[noise..noise + h],
-                };
-                let geo = ColumnGeometry {
-                    shadows: &work.shadows,
-                    salt,
-                    ..geo
-                };
-                column.paint(
-                    &work.spans,
-                    &rows.view(),
-                    &geo,
-                    scene,
-                    &m,
-                    &self.params,
-                    &mut px,
-                );
-            }
-            copy_out(&strip_rgb, &strip_depth, h, w, u0..u1, &mut rgb, &mut depth);
-            if want_ids {
-                copy_ids(&strip_ids, h, w, u0..u1, &mut ids);
+        for (i, part) in parts.iter().enumerate() {
+            let (x0, pw) = (i * part_w, part_w.min(w - i * part_w));
+            for r in 0..h {
+                let (dst, src) = (r * w + x0..r * w + x0 + pw, r * pw..(r + 1) * pw);
+                rgb[3 * dst.start..3 * dst.end]
+                    .copy_from_slice(&part.rgb[3 * src.start..3 * src.end]);
+                depth[dst.clone()].copy_from_slice(&part.depth[src.clone()]);
+                if want_ids {
+                    ids[dst].copy_from_slice(&part.ids[src]);
+                }
             }
         }
-        self.strip_rgb = strip_rgb;
-        self.strip_depth = strip_depth;
-        self.strip_ids = strip_ids;
+        self.parts = parts;
         // Step 5: a turn smears the image sideways while the shutter is open.
         let blur_px = (turn_rad_s.abs() * EXPOSURE_S * m.fx_px).round() as usize;
         if blur_px >= 2 {
@@ -813,6 +804,75 @@ impl Camera {
             height: h,
             rgb,
             depth_m: depth,
+        }
+    }
+
+    /// Paint columns `cols` into `part`'s row-major block, `cols.len()` wide.
+    #[allow(clippy::too_many_arguments)]
+    fn paint_columns(
+        &self,
+        scene: &Scene,
+        light: &Lighting,
+        rows: &RowTables,
+        visible: &[usize],
+        cols: std::ops::Range<usize>,
+        windows: &[(usize, usize)],
+        want_ids: bool,
+        part: &mut RenderPart,
+    ) {
+        let m = self.model;
+        let h = m.height_px;
+        let pw = cols.len();
+        part.rgb.resize(pw * h * 3, 0);
+        part.depth.resize(pw * h, 0.0);
+        part.ids.resize(if want_ids { pw * h } else { 0 }, 0);
+        part.strip_rgb.resize(STRIP * h, 0);
+        part.strip_depth.resize(STRIP * h, 0.0);
+        part.strip_ids.resize(STRIP * h, 0);
+        let salt = self.seed as u32 ^ (self.seed >> 32) as u32;
+        // A strip of columns at a time, so the column buffers stay in the L1
+        // cache while they are painted and copied out row-major.
+        for u0 in cols.clone().step_by(STRIP) {
+            let u1 = (u0 + STRIP).min(cols.end);
+            for (u, &(colour, noise)) in windows.iter().enumerate().take(u1).skip(u0) {
+                // Steps 1–3: the spans of rows the column shows.
+                let geo = self.column_spans(scene, light, u, visible, &mut part.work, true);
+                let lane = (u - u0) * h..(u - u0 + 1) * h;
+                let column = Column {
+                    rgb: &mut part.strip_rgb[lane.clone()],
+                    depth: &mut part.strip_depth[lane.clone()],
+                    ids: &mut part.strip_ids[lane],
+                    noise: &self.noise[colour..colour + h],
+                    depth_noise: &self.noise[noise..noise + h],
+                };
+                let geo = ColumnGeometry {
+                    shadows: &part.work.shadows,
+                    salt,
+                    ..geo
+                };
+                column.paint(
+                    &part.work.spans,
+                    &rows.view(),
+                    &geo,
+                    scene,
+                    &m,
+                    &self.params,
+                    &mut part.px,
+                );
+            }
+            let local = u0 - cols.start..u1 - cols.start;
+            copy_out(
+                &part.strip_rgb,
+                &part.strip_depth,
+                h,
+                pw,
+                local.clone(),
+                &mut part.rgb,
+                &mut part.depth,
+            );
+            if want_ids {
+                copy_ids(&part.strip_ids, h, pw, local, &mut part.ids);
+            }
         }
     }
 
@@ -1147,8 +1207,22 @@ impl Item {
     }
 }
 
+/// One thread's share of a frame: a strip of the image, column-major and
+/// planar, while it is painted, and the block of columns it is copied into.
+#[derive(Debug, Clone, Default)]
+struct RenderPart {
+    strip_rgb: Vec<u32>,
+    strip_depth: Vec<f32>,
+    strip_ids: Vec<u16>,
+    work: ColumnWork,
+    px: Planar,
+    rgb: Vec<u8>,
+    depth: Vec<f32>,
+    ids: Vec<u16>,
+}
+
 /// Buffers one column's layout reuses.
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
 struct ColumnWork {
     boxes: Vec<ColumnBox>,
     items: Vec<Item>,
