@@ -82,6 +82,7 @@ pub fn rises_above_floor(
     // the D435) and a row's own extent; looser, a shadow's edge 10 cm in
     // front of a box counted as its foot.
     let tolerance_m = 0.04 + 0.04 * edge_m;
+    let to_robot = geometry.pixels_to_robot();
     let mut rising = 0;
     let mut at = None;
     for k in FACE_ROWS {
@@ -90,7 +91,7 @@ pub fn rises_above_floor(
         };
         let z = f64::from(depth_m[(row * width + u) as usize]);
         let face = if z > 0.0 {
-            let (f, l, up) = geometry.to_robot(uc, f64::from(row) + 0.5, z);
+            let (f, l, up) = to_robot.at(uc, f64::from(row) + 0.5, z);
             (up > min_height_m && (f.hypot(l) - edge_m).abs() <= tolerance_m).then_some((f, l))
         } else {
             Some(edge)
@@ -122,13 +123,14 @@ fn cut_at_faces(
     let (w, h) = (free.mask.width(), free.mask.height());
     let tops = free.top_rows();
     let mask: &mut [u8] = &mut free.mask;
+    let to_robot = geometry.pixels_to_robot();
     (0..w)
         .map(|u| {
             let uc = f64::from(u) + 0.5;
             let rising = |v: u32| {
                 let z = f64::from(depth_m[(v * w + u) as usize]);
                 (z > 0.0)
-                    .then(|| geometry.to_robot(uc, f64::from(v) + 0.5, z))
+                    .then(|| to_robot.at(uc, f64::from(v) + 0.5, z))
                     .filter(|p| p.2 > min_height_m)
             };
             let mut v = h;

@@ -37,19 +37,22 @@ impl CameraGeometry {
         }
     }
 
-    /// The ray through pixel (`u`, `v`) in the robot frame (forward, left,
-    /// up), scaled so that its component along the optical axis is 1.
-    fn ray(&self, u: f64, v: f64) -> (f64, f64, f64) {
-        let (xc, yc) = ((u - self.cx_px) / self.fx_px, (v - self.cy_px) / self.fy_px);
-        let (s, c) = self.pitch_rad.sin_cos();
-        (c - yc * s, -xc, -s - yc * c)
-    }
-
     /// The point at pixel (`u`, `v`) (continuous; pixel i spans i..i+1)
     /// with Z-depth `z_m`, in the robot frame: forward, left, up from the floor.
     pub fn to_robot(&self, u: f64, v: f64, z_m: f64) -> (f64, f64, f64) {
-        let (f, l, up) = self.ray(u, v);
-        (self.forward_m + z_m * f, z_m * l, self.height_m + z_m * up)
+        self.pixels_to_robot().at(u, v, z_m)
+    }
+
+    /// [`CameraGeometry::to_robot`] for a loop over pixels: the pitch's
+    /// sine and cosine taken once (per pixel they were a tenth of a
+    /// frame's floor view).
+    pub fn pixels_to_robot(&self) -> PixelsToRobot {
+        let (sin_pitch, cos_pitch) = self.pitch_rad.sin_cos();
+        PixelsToRobot {
+            geometry: *self,
+            sin_pitch,
+            cos_pitch,
+        }
     }
 
     /// Where a map point (`x`, `y`, height `z`) seen from `pose` shows in
@@ -132,6 +135,32 @@ impl CameraGeometry {
     }
 }
 
+/// Pixels with a depth to robot-frame points ([`CameraGeometry::pixels_to_robot`]).
+#[derive(Debug, Clone, Copy)]
+pub struct PixelsToRobot {
+    geometry: CameraGeometry,
+    sin_pitch: f64,
+    cos_pitch: f64,
+}
+
+impl PixelsToRobot {
+    /// The ray through pixel (`u`, `v`) in the robot frame (forward, left,
+    /// up), scaled so that its component along the optical axis is 1.
+    fn ray(&self, u: f64, v: f64) -> (f64, f64, f64) {
+        let g = &self.geometry;
+        let (xc, yc) = ((u - g.cx_px) / g.fx_px, (v - g.cy_px) / g.fy_px);
+        let (s, c) = (self.sin_pitch, self.cos_pitch);
+        (c - yc * s, -xc, -s - yc * c)
+    }
+
+    /// [`CameraGeometry::to_robot`].
+    pub fn at(&self, u: f64, v: f64, z_m: f64) -> (f64, f64, f64) {
+        let (f, l, up) = self.ray(u, v);
+        let g = &self.geometry;
+        (g.forward_m + z_m * f, z_m * l, g.height_m + z_m * up)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,7 +199,7 @@ mod tests {
             for (u, v) in [(320.0, 400.0), (10.0, 470.0), (600.0, 300.0)] {
                 let (f, l) = g.floor_point(u, v).expect("below the horizon");
                 // The same pixel with the depth at which its ray meets the floor.
-                let (_, _, up_per_z) = g.ray(u, v);
+                let (_, _, up_per_z) = g.pixels_to_robot().ray(u, v);
                 let z = -g.height_m / up_per_z;
                 let (f2, l2, up) = g.to_robot(u, v, z);
                 assert!((f - f2).abs() < 1e-9 && (l - l2).abs() < 1e-9 && up.abs() < 1e-9);
