@@ -287,28 +287,46 @@ fn median5(grey: &GrayImage) -> GrayImage {
         dst[2 + w..].fill(row[w - 1]);
     }
     let mut out = vec![0u8; w * h];
-    // Row `5 dy + dx` of `p`: the window's pixel (dx, dy) for every pixel of
-    // the output row, so each compare-exchange is one loop along a row,
-    // which the compiler vectorises.
-    let mut p = vec![0u8; 25 * w];
-    for (y, out_row) in out.chunks_exact_mut(w).enumerate() {
-        for dy in 0..5 {
-            let sy = (y + dy).saturating_sub(2).min(h - 1);
-            let row = &pad[sy * pw..(sy + 1) * pw];
-            for dx in 0..5 {
-                p[(5 * dy + dx) * w..][..w].copy_from_slice(&row[dx..dx + w]);
+    // Bands of rows on as many threads as there are cores (each row's
+    // medians are its own, so the image is the same however it is split).
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let band_rows = h.div_ceil(threads);
+    let pad = &pad;
+    let band = move |first_row: usize, out: &mut [u8]| {
+        // Row `5 dy + dx` of `p`: the window's pixel (dx, dy) for every pixel
+        // of the output row, so each compare-exchange is one loop along a
+        // row, which the compiler vectorises.
+        let mut p = vec![0u8; 25 * w];
+        for (i, out_row) in out.chunks_exact_mut(w).enumerate() {
+            let y = first_row + i;
+            for dy in 0..5 {
+                let sy = (y + dy).saturating_sub(2).min(h - 1);
+                let row = &pad[sy * pw..(sy + 1) * pw];
+                for dx in 0..5 {
+                    p[(5 * dy + dx) * w..][..w].copy_from_slice(&row[dx..dx + w]);
+                }
             }
-        }
-        for &(a, b) in &MEDIAN25 {
-            let (lo, hi) = p.split_at_mut(b * w);
-            for (u, v) in lo[a * w..(a + 1) * w].iter_mut().zip(&mut hi[..w]) {
-                let (x, y) = (*u, *v);
-                *u = x.min(y);
-                *v = x.max(y);
+            for &(a, b) in &MEDIAN25 {
+                let (lo, hi) = p.split_at_mut(b * w);
+                for (u, v) in lo[a * w..(a + 1) * w].iter_mut().zip(&mut hi[..w]) {
+                    let (x, y) = (*u, *v);
+                    *u = x.min(y);
+                    *v = x.max(y);
+                }
             }
+            out_row.copy_from_slice(&p[12 * w..13 * w]);
         }
-        out_row.copy_from_slice(&p[12 * w..13 * w]);
-    }
+    };
+    std::thread::scope(|s| {
+        let mut bands = out.chunks_mut(band_rows * w).enumerate();
+        let first = bands.next();
+        for (i, chunk) in bands {
+            s.spawn(move || band(i * band_rows, chunk));
+        }
+        if let Some((_, chunk)) = first {
+            band(0, chunk);
+        }
+    });
     GrayImage::from_raw(grey.width(), grey.height(), out).unwrap_or_default()
 }
 
