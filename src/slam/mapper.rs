@@ -372,55 +372,71 @@ fn fuse_copies(points: &[ScanPoint], radius_m: f64) -> Vec<ScanPoint> {
     // does (as the definition has it).
     let r2 = radius_m * radius_m;
     let (sure_in, sure_out) = (r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9));
-    points
-        .iter()
-        .map(|p| {
-            let (cx, cy) = (cell(p.x_m), cell(p.y_m));
-            let sum = |exact: bool| {
-                let (mut sx, mut sy, mut nx, mut ny, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
-                let mut unsure = false;
-                for x in cx - 1..=cx + 1 {
-                    let from = keys.partition_point(|&k| k < (x, cy - 1));
-                    let to = from + keys[from..].partition_point(|&k| k <= (x, cy + 1));
-                    for j in from..to {
-                        let (dx, dy) = (xs[j] - p.x_m, ys[j] - p.y_m);
-                        let d2 = dx * dx + dy * dy;
-                        let same = p.nx * nxs[j] + p.ny * nys[j] > SAME_WALL_COS;
-                        let near = if exact && d2 >= sure_in && d2 <= sure_out {
-                            dx.hypot(dy) <= radius_m
-                        } else {
-                            d2 < sure_in
-                        };
-                        unsure |= same & (d2 >= sure_in) & (d2 <= sure_out);
-                        // Without branches: 0 × a point adds nothing.
-                        let k = f64::from(u8::from(near & same));
-                        (sx, sy, nx, ny, n) = (
-                            sx + k * xs[j],
-                            sy + k * ys[j],
-                            nx + k * nxs[j],
-                            ny + k * nys[j],
-                            n + k,
-                        );
-                    }
+    let fuse = |p: &ScanPoint| {
+        let (cx, cy) = (cell(p.x_m), cell(p.y_m));
+        let sum = |exact: bool| {
+            let (mut sx, mut sy, mut nx, mut ny, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            let mut unsure = false;
+            for x in cx - 1..=cx + 1 {
+                let from = keys.partition_point(|&k| k < (x, cy - 1));
+                let to = from + keys[from..].partition_point(|&k| k <= (x, cy + 1));
+                for j in from..to {
+                    let (dx, dy) = (xs[j] - p.x_m, ys[j] - p.y_m);
+                    let d2 = dx * dx + dy * dy;
+                    let same = p.nx * nxs[j] + p.ny * nys[j] > SAME_WALL_COS;
+                    let near = if exact && d2 >= sure_in && d2 <= sure_out {
+                        dx.hypot(dy) <= radius_m
+                    } else {
+                        d2 < sure_in
+                    };
+                    unsure |= same & (d2 >= sure_in) & (d2 <= sure_out);
+                    // Without branches: 0 × a point adds nothing.
+                    let k = f64::from(u8::from(near & same));
+                    (sx, sy, nx, ny, n) = (
+                        sx + k * xs[j],
+                        sy + k * ys[j],
+                        nx + k * nxs[j],
+                        ny + k * nys[j],
+                        n + k,
+                    );
                 }
-                (sx, sy, nx, ny, n, unsure)
-            };
-            let mut s = sum(false);
-            if s.5 {
-                s = sum(true);
             }
-            let (sx, sy, nx, ny, n, _) = s;
-            // `p` itself is always among them.
-            let len = nx.hypot(ny);
-            ScanPoint {
-                x_m: sx / n,
-                y_m: sy / n,
-                nx: nx / len,
-                ny: ny / len,
-                weight: p.weight,
-            }
-        })
-        .collect()
+            (sx, sy, nx, ny, n, unsure)
+        };
+        let mut s = sum(false);
+        if s.5 {
+            s = sum(true);
+        }
+        let (sx, sy, nx, ny, n, _) = s;
+        // `p` itself is always among them.
+        let len = nx.hypot(ny);
+        ScanPoint {
+            x_m: sx / n,
+            y_m: sy / n,
+            nx: nx / len,
+            ny: ny / len,
+            weight: p.weight,
+        }
+    };
+    // Halves on as many threads as there are cores: each point's mean is
+    // its own, so the result is the same.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let share = points.len().div_ceil(threads).max(1);
+    let Some(&blank) = points.first() else {
+        return Vec::new();
+    };
+    let mut out = vec![blank; points.len()];
+    std::thread::scope(|s| {
+        let mut parts = out.chunks_mut(share).zip(points.chunks(share));
+        let first = parts.next();
+        for (dst, src) in parts {
+            s.spawn(move || dst.iter_mut().zip(src).for_each(|(d, p)| *d = fuse(p)));
+        }
+        if let Some((dst, src)) = first {
+            dst.iter_mut().zip(src).for_each(|(d, p)| *d = fuse(p));
+        }
+    });
+    out
 }
 
 /// Incremental SLAM over a stream of scans.
