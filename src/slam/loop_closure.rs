@@ -367,7 +367,7 @@ impl OldSubmap {
     /// Gives the field's arrays to `buffers` for the next submap.
     pub fn recycle(self, buffers: &mut FieldBuffers) {
         if let Some(f) = self.field {
-            buffers.give_f32(f.score);
+            buffers.give_u8(f.score);
             for level in f.levels {
                 buffers.give_u8(level);
             }
@@ -378,7 +378,10 @@ impl OldSubmap {
         self.target.get_or_init(|| Target::new(self.points.clone()))
     }
 
-    /// Approximate heap size, bytes (the mapper bounds its cache by it).
+    /// Approximate heap size, bytes (the mapper bounds its cache by it),
+    /// the score counted at 4 bytes a cell as when it was f32: which
+    /// submaps the cache keeps decides which are rebuilt from bent poses,
+    /// and so which closures are found.
     pub fn bytes(&self) -> usize {
         let field = self.field.as_ref().map_or(0, |f| {
             4 * f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>()
@@ -392,9 +395,8 @@ impl OldSubmap {
 /// pages for its arrays, which zeroing an old array avoids.
 #[derive(Debug, Default)]
 pub struct FieldBuffers {
-    scores: Vec<Vec<f32>>,
     bytes: Vec<Vec<u8>>,
-    /// Heap held by both, bytes.
+    /// Heap held, bytes.
     held: usize,
 }
 
@@ -434,16 +436,12 @@ impl FieldBuffers {
         }
     }
 
-    fn zeroed_f32(&mut self, n: usize) -> Vec<f32> {
-        Self::zeroed(&mut self.scores, &mut self.held, n, 0.0)
+    fn zeroed_u8(&mut self, n: usize) -> Vec<u8> {
+        Self::zeroed(&mut self.bytes, &mut self.held, n, 0)
     }
 
     fn empty_u8(&mut self, n: usize) -> Vec<u8> {
         Self::empty(&mut self.bytes, &mut self.held, n)
-    }
-
-    fn give_f32(&mut self, v: Vec<f32>) {
-        Self::give(&mut self.scores, &mut self.held, v);
     }
 
     fn give_u8(&mut self, v: Vec<u8>) {
@@ -465,9 +463,14 @@ struct ScoreField {
     resolution_m: f64,
     width: usize,
     height: usize,
-    /// `width` × `height` scores, stored padded by `pad` cells below and
-    /// left as the levels are.
-    score: Vec<f32>,
+    /// `width` × `height` scores as codes into `values`, stored padded by
+    /// `pad` cells below and left as the levels are. A cell's score is that
+    /// of its nearest hit cell's distance, one of the few the disc holds:
+    /// a byte a cell, not an f32, makes the array to zero and stamp a
+    /// quarter the size, and the scores are the same f32s.
+    score: Vec<u8>,
+    /// Code → score, increasing (code 0 scores 0).
+    values: [f32; 256],
     /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
     /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
@@ -521,15 +524,43 @@ impl ScoreField {
         // values within the margin are the same, past it they were < 4e-6.
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
         let r = (margin_m / res).ceil() as i64;
-        // The disc as one run of values per row (dy, first dx, values), so
-        // each stamp is a few slice maxima the compiler vectorises.
-        let disc: Vec<(i64, i64, Vec<f32>)> = (-r..=r)
+        // The disc's squared distances (in cells), each a code: the nearest
+        // the highest, so that the max of codes is the code of the max
+        // score. Past 255 of them (a field under 2 cm) the farthest go.
+        let mut d2: Vec<i64> = (-r..=r)
+            .flat_map(|dy| {
+                let half = ((r * r - dy * dy) as f64).sqrt().floor() as i64;
+                (-half..=half).map(move |dx| dx * dx + dy * dy)
+            })
+            .collect();
+        d2.sort_unstable();
+        d2.dedup();
+        d2.truncate(255);
+        let code_of = |d: i64| d2.binary_search(&d).map_or(0, |i| (d2.len() - i) as u8);
+        let mut values = [0.0f32; 256];
+        for (i, &d) in d2.iter().enumerate() {
+            values[d2.len() - i] = (-(d as f64) * k).exp() as f32;
+        }
+        // The disc as one run of codes per row (dy, first dx, codes), so
+        // each stamp is a few slice maxima the compiler vectorises; the
+        // same for the scores in 255ths (see `quantise_up`, which keeps
+        // the order, so the max of those is that of the max score).
+        let disc: Vec<(i64, i64, Vec<u8>)> = (-r..=r)
             .map(|dy| {
                 let half = ((r * r - dy * dy) as f64).sqrt().floor() as i64;
-                let values = (-half..=half)
-                    .map(|dx| (-((dx * dx + dy * dy) as f64) * k).exp() as f32)
+                let codes = (-half..=half)
+                    .map(|dx| code_of(dx * dx + dy * dy))
                     .collect();
-                (dy, -half, values)
+                (dy, -half, codes)
+            })
+            .collect();
+        let disc_255: Vec<(i64, i64, Vec<u8>)> = disc
+            .iter()
+            .map(|(dy, dx0, codes)| {
+                let scores: Vec<f32> = codes.iter().map(|&c| values[usize::from(c)]).collect();
+                let mut bytes = Vec::with_capacity(scores.len());
+                quantise_up(&scores, &mut bytes);
+                (*dy, *dx0, bytes)
             })
             .collect();
         // The score is kept padded as its levels are (see `max_pool_levels`).
@@ -537,28 +568,10 @@ impl ScoreField {
         let pad = ((1 << LEVELS) - 1) * step_cells;
         let (w, h) = (width as i64, height as i64);
         let pw = w + pad;
-        let mut score = buffers.zeroed_f32((pw * (h + pad)) as usize);
-        for &(cx, cy) in &cells {
-            for (dy, dx0, values) in &disc {
-                let y = cy + dy;
-                if y < 0 || y >= h {
-                    continue;
-                }
-                let x0 = cx + dx0;
-                let (lo, hi) = (x0.max(0), (x0 + values.len() as i64).min(w));
-                if lo >= hi {
-                    continue;
-                }
-                let row = ((y + pad) * pw + pad) as usize;
-                let cells = &mut score[row + lo as usize..row + hi as usize];
-                let values = &values[(lo - x0) as usize..(hi - x0) as usize];
-                for (c, &v) in cells.iter_mut().zip(values) {
-                    *c = if v > *c { v } else { *c };
-                }
-            }
-        }
-        let mut bytes = buffers.empty_u8(score.len());
-        quantise_up(&score, &mut bytes);
+        let mut score = buffers.zeroed_u8((pw * (h + pad)) as usize);
+        stamp(&mut score, &cells, &disc, w, h, pad);
+        let mut bytes = buffers.zeroed_u8(score.len());
+        stamp(&mut bytes, &cells, &disc_255, w, h, pad);
         let levels = max_pool_levels(&bytes, pw as usize, (h + pad) as usize, step_cells, buffers);
         buffers.give_u8(bytes);
         Some(ScoreField {
@@ -567,22 +580,32 @@ impl ScoreField {
             width,
             height,
             score,
+            values,
             step_cells,
             levels,
             pad,
         })
     }
 
-    /// The sum of `map` at `cells` shifted by (ox, oy); cells off the map score 0.
+    /// The sum of the scores of `codes` at `cells` shifted by (ox, oy);
+    /// cells off the map score 0.
     // Not inlined: inside the search its accumulator was kept on the stack.
     #[inline(never)]
-    fn total(map: &[f32], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+    fn total(
+        codes: &[u8],
+        values: &[f32; 256],
+        width: i64,
+        height: i64,
+        cells: &[(i64, i64)],
+        ox: i64,
+        oy: i64,
+    ) -> f32 {
         let mut total = 0.0f32;
         for &(cx, cy) in cells {
             let (x, y) = (cx + ox, cy + oy);
             // One unsigned test per axis covers both ends.
             if (x as u64) < (width as u64) && (y as u64) < (height as u64) {
-                total += map[(y * width + x) as usize];
+                total += values[usize::from(codes[(y * width + x) as usize])];
             }
         }
         total
@@ -653,7 +676,15 @@ impl ScoreField {
 
     fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(&self.score, w, h, cells, ox + self.pad, oy + self.pad)
+        Self::total(
+            &self.score,
+            &self.values,
+            w,
+            h,
+            cells,
+            ox + self.pad,
+            oy + self.pad,
+        )
     }
 
     /// At least [`Self::score_at`] for every offset of the level-`level`
@@ -677,6 +708,39 @@ impl ScoreField {
 /// A level's bound is raised by this over its 255ths' sum, far more than
 /// the f32 rounding of a sum of a few hundred scores.
 const BOUND_MARGIN: f64 = 1e-3;
+
+/// `disc`'s runs (dy, first dx, values) stamped with max on `grid` (`w`
+/// × `h` cells padded by `pad` below and left) at each of `cells`,
+/// clipped to the unpadded cells.
+fn stamp(
+    grid: &mut [u8],
+    cells: &[(i64, i64)],
+    disc: &[(i64, i64, Vec<u8>)],
+    w: i64,
+    h: i64,
+    pad: i64,
+) {
+    let pw = w + pad;
+    for &(cx, cy) in cells {
+        for (dy, dx0, values) in disc {
+            let y = cy + dy;
+            if y < 0 || y >= h {
+                continue;
+            }
+            let x0 = cx + dx0;
+            let (lo, hi) = (x0.max(0), (x0 + values.len() as i64).min(w));
+            if lo >= hi {
+                continue;
+            }
+            let row = ((y + pad) * pw + pad) as usize;
+            let run = &mut grid[row + lo as usize..row + hi as usize];
+            let values = &values[(lo - x0) as usize..(hi - x0) as usize];
+            for (c, &v) in run.iter_mut().zip(values) {
+                *c = (*c).max(v);
+            }
+        }
+    }
+}
 
 /// Scores in 255ths, rounded up (0 stays 0), appended to `out`.
 fn quantise_up(score: &[f32], out: &mut Vec<u8>) {
