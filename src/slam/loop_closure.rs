@@ -687,22 +687,58 @@ impl ScoreField {
         )
     }
 
-    /// At least [`Self::score_at`] for every offset of the level-`level`
-    /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
-    fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+    /// `cells` split for the bounds of offsets up to `reach` cells along
+    /// each axis (see [`Placed`]).
+    fn place(&self, cells: Vec<(i64, i64)>, reach: i64) -> Placed {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        let sum = Self::total_u8(
-            &self.levels[level - 1],
-            w,
-            h,
+        let mut inside = Vec::with_capacity(cells.len());
+        let mut edge = Vec::new();
+        for &(cx, cy) in &cells {
+            let (x, y) = (cx + self.pad, cy + self.pad);
+            if x - reach >= 0 && x + reach < w && y - reach >= 0 && y + reach < h {
+                inside.push((y * w + x) as usize);
+            } else if x + reach >= 0 && x - reach < w && y + reach >= 0 && y - reach < h {
+                edge.push((cx, cy));
+            }
+        }
+        Placed {
             cells,
-            ox + self.pad,
-            oy + self.pad,
-        );
+            inside,
+            edge,
+        }
+    }
+
+    /// At least [`Self::score_at`] for every offset of the level-`level`
+    /// block from (ox, oy) (2^level offsets a side; level ≥ 1), (ox, oy)
+    /// within the reach `placed` was placed for.
+    fn bound_at(&self, level: usize, placed: &Placed, ox: i64, oy: i64) -> f32 {
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        let map = &self.levels[level - 1];
+        // Wrapping: the shift may be negative, the index it reaches is not.
+        let shift = (oy * w + ox) as usize;
+        let inside: u32 = placed
+            .inside
+            .iter()
+            .map(|&i| u32::from(map[i.wrapping_add(shift)]))
+            .sum();
+        let sum = inside + Self::total_u8(map, w, h, &placed.edge, ox + self.pad, oy + self.pad);
         // Each byte is at least 255 × its cell's score; the margin covers
         // the rounding of `score_at`'s f32 sum.
         (f64::from(sum) / 255.0 + BOUND_MARGIN) as f32
     }
+}
+
+/// A rotation's cells (from [`ScoreField::cells_of`]) ready for the
+/// bounds, whose sums are of integers and so may be taken in any order:
+/// those inside the padded field at every offset of the window as indices
+/// at offset 0, summed without tests (on MIT-CSAIL the tests were most of
+/// the search's time), the few that leave it at some offsets as cells,
+/// and none of those off it at every offset.
+struct Placed {
+    /// All of them, in order, for [`ScoreField::score_at`]'s f32 sum.
+    cells: Vec<(i64, i64)>,
+    inside: Vec<usize>,
+    edge: Vec<(i64, i64)>,
 }
 
 /// A level's bound is raised by this over its 255ths' sum, far more than
@@ -872,10 +908,11 @@ fn correlative_search(
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
     let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
-    let rotated: Vec<Vec<(i64, i64)>> = (-turns..=turns)
+    let rotated: Vec<Placed> = (-turns..=turns)
         .map(|kt| {
             let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
-            field.cells_of(new_points.iter().step_by(stride), guess, theta)
+            let cells = field.cells_of(new_points.iter().step_by(stride), guess, theta);
+            field.place(cells, reach * cells_step)
         })
         .collect();
     // (bound, level, kt, kx, ky): a block of 2^level offsets a side from (kx, ky).
@@ -891,7 +928,7 @@ fn correlative_search(
     }
     // Best bound last: the stack pops it first.
     blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let scored = rotated.first().map_or(0, Vec::len).max(1);
+    let scored = rotated.first().map_or(0, |p| p.cells.len()).max(1);
     // Under the pre-check by more than the tie-break penalty and rounding
     // could take off, so every pose that passes it is still found.
     let floor = opts.min_search_score * scored as f64 - 0.01;
@@ -902,9 +939,9 @@ fn correlative_search(
         if f64::from(bound) <= best.0 {
             continue;
         }
-        let cells = &rotated[(kt + turns) as usize];
+        let placed = &rotated[(kt + turns) as usize];
         if level == 0 {
-            let scored = field.offset_score(cells, guess, opts, [kx0, ky0, kt]);
+            let scored = field.offset_score(&placed.cells, guess, opts, [kx0, ky0, kt]);
             if scored.0 > best.0 {
                 best = scored;
                 found = true;
@@ -920,9 +957,9 @@ fn correlative_search(
             }
             let (ox, oy) = (kx * cells_step, ky * cells_step);
             let b = if level == 1 {
-                field.score_at(cells, ox, oy)
+                field.score_at(&placed.cells, ox, oy)
             } else {
-                field.bound_at(level - 1, cells, ox, oy)
+                field.bound_at(level - 1, placed, ox, oy)
             };
             if f64::from(b) > best.0 {
                 children.push((b, level - 1, kt, kx, ky));
