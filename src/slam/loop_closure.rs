@@ -569,9 +569,15 @@ impl ScoreField {
         let (w, h) = (width as i64, height as i64);
         let pw = w + pad;
         let mut score = buffers.zeroed_u8((pw * (h + pad)) as usize);
-        stamp(&mut score, &cells, &disc, w, h, pad);
         let mut bytes = buffers.zeroed_u8(score.len());
-        stamp(&mut bytes, &cells, &disc_255, w, h, pad);
+        stamp_both(
+            [&mut score, &mut bytes],
+            &cells,
+            [&disc, &disc_255],
+            w,
+            h,
+            pad,
+        );
         let levels = max_pool_levels(&bytes, pw as usize, (h + pad) as usize, step_cells, buffers);
         buffers.give_u8(bytes);
         Some(ScoreField {
@@ -773,6 +779,73 @@ fn stamp(
             let values = &values[(lo - x0) as usize..(hi - x0) as usize];
             for (c, &v) in run.iter_mut().zip(values) {
                 *c = (*c).max(v);
+            }
+        }
+    }
+}
+
+/// Cells a side of [`stamp_both`]'s fixed runs.
+const RUN: usize = 32;
+
+/// [`stamp`] of `discs[i]` on `grids[i]` (same cells and layout), each row
+/// of a disc that fits a run of [`RUN`] cells (radius under `RUN`/2) as
+/// one, from dx = −`RUN`/2, where the disc lies inside the field: a
+/// fixed-length max the compiler vectorises, where the clipped runs of a
+/// few cells were a slice's bookkeeping each. The run's cells past the
+/// disc are zeros, which leave a grid as it was (those past the row's end
+/// are the next row's padding).
+fn stamp_both(
+    grids: [&mut [u8]; 2],
+    cells: &[(i64, i64)],
+    discs: [&[(i64, i64, Vec<u8>)]; 2],
+    w: i64,
+    h: i64,
+    pad: i64,
+) {
+    let [a, b] = grids;
+    let half = (RUN / 2) as i64;
+    let r = discs[0]
+        .iter()
+        .map(|(dy, _, _)| dy.abs())
+        .max()
+        .unwrap_or(0);
+    let wide: Vec<(i64, [u8; RUN], [u8; RUN])> = if r < half {
+        discs[0]
+            .iter()
+            .zip(discs[1])
+            .map(|((dy, dx0, va), (_, _, vb))| {
+                let at = (dx0 + half) as usize;
+                let (mut ra, mut rb) = ([0u8; RUN], [0u8; RUN]);
+                ra[at..at + va.len()].copy_from_slice(va);
+                rb[at..at + vb.len()].copy_from_slice(vb);
+                (*dy, ra, rb)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let pw = w + pad;
+    let len = a.len().min(b.len()) as i64;
+    for &(cx, cy) in cells {
+        let fits = !wide.is_empty()
+            && cx >= r
+            && cx + r < w
+            && cy >= r
+            && cy + r < h
+            && pad + cx >= half
+            && (cy + r + pad) * pw + pad + cx - half + RUN as i64 <= len;
+        if !fits {
+            stamp(a, &[(cx, cy)], discs[0], w, h, pad);
+            stamp(b, &[(cx, cy)], discs[1], w, h, pad);
+            continue;
+        }
+        for (dy, ra, rb) in &wide {
+            let start = ((cy + dy + pad) * pw + pad + cx - half) as usize;
+            let ga = <&mut [u8; RUN]>::try_from(&mut a[start..start + RUN]).expect("a run");
+            let gb = <&mut [u8; RUN]>::try_from(&mut b[start..start + RUN]).expect("a run");
+            for i in 0..RUN {
+                ga[i] = ga[i].max(ra[i]);
+                gb[i] = gb[i].max(rb[i]);
             }
         }
     }
