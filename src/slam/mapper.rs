@@ -932,13 +932,15 @@ impl Mapper {
 
     fn optimise(&mut self) {
         let t = std::time::Instant::now();
-        self.graph.optimize(&self.opts.optimize);
         if let Some(kernel) = self.opts.switch_kernel {
             let switch = self.switch_options(kernel);
-            self.graph.optimize(&switch);
+            self.graph
+                .optimize_passes(&[self.opts.optimize.clone(), switch.clone()]);
             for c in &mut self.stats.closures {
                 c.weight = self.graph.edge_weight(c.edge, &switch).unwrap_or(0.0);
             }
+        } else {
+            self.graph.optimize(&self.opts.optimize);
         }
         self.stats.optimise_s += t.elapsed().as_secs_f64();
         self.stats.optimisations += 1;

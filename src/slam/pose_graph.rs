@@ -325,6 +325,36 @@ impl PoseGraph {
 
     /// Minimises the χ² (or the robust cost) over the free nodes' poses.
     pub fn optimize(&mut self, opts: &OptimizeOptions) -> OptimizeReport {
+        let mut system = LinearSystem::new(self, opts.retraction);
+        self.optimize_on(opts, system.as_mut())
+    }
+
+    /// [`Self::optimize`] with each of `passes` in turn, each from where
+    /// the last left the poses: the passes share the linear system's
+    /// symbolic part (the edges are the same), built once.
+    pub fn optimize_passes(&mut self, passes: &[OptimizeOptions]) -> Vec<OptimizeReport> {
+        let mut system: Option<LinearSystem> = None;
+        let mut reports = Vec::with_capacity(passes.len());
+        for (i, opts) in passes.iter().enumerate() {
+            if i == 0
+                || system
+                    .as_ref()
+                    .is_some_and(|s| s.retraction != opts.retraction)
+            {
+                system = LinearSystem::new(self, opts.retraction);
+            }
+            reports.push(self.optimize_on(opts, system.as_mut()));
+        }
+        reports
+    }
+
+    /// [`Self::optimize`] on `system`, built for this graph's edges and
+    /// `opts.retraction`; `None` when there is nothing to optimise.
+    fn optimize_on(
+        &mut self,
+        opts: &OptimizeOptions,
+        system: Option<&mut LinearSystem>,
+    ) -> OptimizeReport {
         let initial_chi2 = self.chi2();
         let mut report = OptimizeReport {
             initial_chi2,
@@ -335,7 +365,7 @@ impl PoseGraph {
             stop: StopReason::Empty,
             final_lambda: 0.0,
         };
-        let Some(mut system) = LinearSystem::new(self, opts.retraction) else {
+        let Some(system) = system else {
             report.converged = true;
             return report;
         };
@@ -372,8 +402,8 @@ impl PoseGraph {
                     lambda = lambda.max(lambda_min) * opts.lm_lambda_factor;
                     continue;
                 };
-                let saved = self.apply(&system, &step);
-                let new_cost = self.cost(opts.robust_kernel, opts.robust_edges);
+                let saved = self.apply(system, &step);
+                let new_cost = system.cost(self, opts.robust_kernel, opts.robust_edges);
                 if opts.algorithm == Algorithm::GaussNewton {
                     accepted = Some((new_cost, step));
                     break;
@@ -387,7 +417,7 @@ impl PoseGraph {
                     break;
                 }
                 // 5. Rejected: undo and damp harder.
-                self.restore(&system, &saved);
+                self.restore(system, &saved);
                 lambda = lambda.max(lambda_min) * opts.lm_lambda_factor;
             }
             let Some((new_cost, step)) = accepted else {
@@ -478,23 +508,48 @@ fn exp(delta: Vector3<f64>) -> Pose2 {
     }
 }
 
-/// `diag(R(θ), 1)`: a step in a pose's frame expressed in the map frame.
-fn frame_rotation(theta_rad: f64) -> Matrix3<f64> {
-    let (s, c) = theta_rad.sin_cos();
+/// `diag(R(θ), 1)`, from θ's sine and cosine: a step in a pose's frame
+/// expressed in the map frame.
+fn frame_rotation((s, c): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
 /// g2o's `EdgeSE2` error `t2v(Z⁻¹ · (Xi⁻¹ · Xj))`.
 fn edge_error(xi: Pose2, xj: Pose2, e: &Edge) -> Vector3<f64> {
-    let d = se2::relative(e.measurement, se2::relative(xi, xj));
+    edge_error_trig(
+        xi,
+        xj,
+        e,
+        xi.theta_rad.sin_cos(),
+        e.measurement.theta_rad.sin_cos(),
+    )
+}
+
+/// [`edge_error`] given the sines and cosines of `xi`'s and the
+/// measurement's angles.
+fn edge_error_trig(
+    xi: Pose2,
+    xj: Pose2,
+    e: &Edge,
+    trig_i: (f64, f64),
+    trig_z: (f64, f64),
+) -> Vector3<f64> {
+    let d = se2::relative_trig(e.measurement, trig_z, se2::relative_trig(xi, trig_i, xj));
     Vector3::new(d.x_m, d.y_m, d.theta_rad)
 }
 
 /// The error and its Jacobians with respect to additive updates of `xi`
-/// and `xj` (g2o's `EdgeSE2::linearizeOplus`).
-fn linearize_edge(xi: Pose2, xj: Pose2, e: &Edge) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
-    let err = edge_error(xi, xj, e);
-    let (si, ci) = xi.theta_rad.sin_cos();
+/// and `xj` (g2o's `EdgeSE2::linearizeOplus`), given the sines and
+/// cosines of `xi`'s and the measurement's angles.
+fn linearize_edge(
+    xi: Pose2,
+    xj: Pose2,
+    e: &Edge,
+    trig_i: (f64, f64),
+    trig_z: (f64, f64),
+) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
+    let err = edge_error_trig(xi, xj, e, trig_i, trig_z);
+    let (si, ci) = trig_i;
     let dx = xj.x_m - xi.x_m;
     let dy = xj.y_m - xi.y_m;
     let ai = Matrix3::new(
@@ -510,7 +565,7 @@ fn linearize_edge(xi: Pose2, xj: Pose2, e: &Edge) -> (Vector3<f64>, Matrix3<f64>
     );
     let aj = Matrix3::new(ci, si, 0.0, -si, ci, 0.0, 0.0, 0.0, 1.0);
     // Rotate by Z⁻¹.
-    let (sz, cz) = e.measurement.theta_rad.sin_cos();
+    let (sz, cz) = trig_z;
     let rz = Matrix3::new(cz, sz, 0.0, -sz, cz, 0.0, 0.0, 0.0, 1.0);
     (err, rz * ai, rz * aj)
 }
@@ -530,6 +585,11 @@ struct LinearSystem {
     rhs: Vec<Vector3<f64>>,
     solver: solver::Solver,
     retraction: Retraction,
+    /// Per edge, the sine and cosine of its measurement's angle, and per
+    /// node those of its pose's at the last pass over the edges: each
+    /// edge's error and Jacobians took five or six `sin_cos`, of three angles.
+    trig_z: Vec<(f64, f64)>,
+    trig_node: Vec<(f64, f64)>,
 }
 
 impl LinearSystem {
@@ -578,10 +638,45 @@ impl LinearSystem {
             rhs: vec![Vector3::zeros(); n],
             solver,
             retraction,
+            trig_z: graph
+                .edges
+                .iter()
+                .map(|e| e.measurement.theta_rad.sin_cos())
+                .collect(),
+            trig_node: Vec::with_capacity(graph.nodes.len()),
         })
     }
 
+    /// Each node's `sin_cos` of its angle into `trig_node`.
+    fn take_trig(&mut self, graph: &PoseGraph) {
+        self.trig_node.clear();
+        self.trig_node
+            .extend(graph.nodes.iter().map(|n| n.pose.theta_rad.sin_cos()));
+    }
+
+    /// [`PoseGraph::cost`] at the graph's poses, the same sum.
+    fn cost(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) -> f64 {
+        self.take_trig(graph);
+        let (trig_node, trig_z) = (&self.trig_node, &self.trig_z);
+        graph
+            .edges
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| graph.usable(e))
+            .map(|(k, e)| {
+                let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
+                let err = edge_error_trig(xi, xj, e, trig_node[e.from], trig_z[k]);
+                let s = (err.transpose() * info(e) * err)[0];
+                match kernel {
+                    Some(kernel) if on.applies(e) => kernel.eval(s).0,
+                    _ => s,
+                }
+            })
+            .sum()
+    }
+
     fn linearize(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) {
+        self.take_trig(graph);
         self.diag.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.off.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.rhs.iter_mut().for_each(|v| *v = Vector3::zeros());
@@ -590,11 +685,12 @@ impl LinearSystem {
                 continue;
             }
             let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
-            let (err, mut ji, mut jj) = linearize_edge(xi, xj, e);
+            let (ti, tj) = (self.trig_node[e.from], self.trig_node[e.to]);
+            let (err, mut ji, mut jj) = linearize_edge(xi, xj, e, ti, self.trig_z[k]);
             if self.retraction == Retraction::Exponential {
                 // d(x, y, θ) = diag(R(θ), 1) δ for X · Exp(δ), to first order.
-                ji *= frame_rotation(xi.theta_rad);
-                jj *= frame_rotation(xj.theta_rad);
+                ji *= frame_rotation(ti);
+                jj *= frame_rotation(tj);
             }
             let mut omega = info(e);
             if let Some(kernel) = kernel.filter(|_| on.applies(e)) {
@@ -1027,7 +1123,8 @@ mod tests {
             },
             information: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         };
-        let (_, ji, jj) = linearize_edge(xi, xj, &e);
+        let trig = (xi.theta_rad.sin_cos(), e.measurement.theta_rad.sin_cos());
+        let (_, ji, jj) = linearize_edge(xi, xj, &e, trig.0, trig.1);
         let h = 1e-6;
         for k in 0..3 {
             let bump = |p: Pose2, s: f64| {

@@ -31,7 +31,12 @@ pub fn inverse(a: Pose2) -> Pose2 {
 /// `a⁻¹ ∘ b`: `b` in `a`'s frame. Computed directly rather than via
 /// `compose(inverse(a), b)` to save a rotation and keep rounding low.
 pub fn relative(a: Pose2, b: Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
+    relative_trig(a, a.theta_rad.sin_cos(), b)
+}
+
+/// [`relative`] with `a.theta_rad.sin_cos()` given (the optimiser takes
+/// each pose's once per pass over its edges).
+pub fn relative_trig(a: Pose2, (s, c): (f64, f64), b: Pose2) -> Pose2 {
     let dx_m = b.x_m - a.x_m;
     let dy_m = b.y_m - a.y_m;
     Pose2 {
