@@ -883,29 +883,41 @@ fn max_pool_levels(
     let max_onto = |out: &mut Vec<u8>, a: &[u8], b: &[u8]| {
         out.extend(a.iter().zip(b).map(|(&a, &b)| a.max(b)));
     };
-    let mut across = buffers.empty_u8(pw * ph);
+    // The rows' maxima are kept for the s + 1 rows the column maxima read
+    // (a ring, row r at r mod (s + 1)): a whole array of them was written
+    // and read back once per level, a third of the pooling's traffic.
+    let mut ring: Vec<u8> = Vec::new();
     let mut levels: Vec<Vec<u8>> = Vec::with_capacity(LEVELS);
     for level in 1..=LEVELS {
         let below = levels.last().map_or(score, Vec::as_slice);
         let s = ((1usize << (level - 1)) * step as usize).min(pw);
-        across.clear();
-        for y in 0..ph {
-            let row = &below[y * pw..(y + 1) * pw];
-            max_onto(&mut across, &row[..pw - s], &row[s..]);
-            across.extend_from_slice(&row[pw - s..]);
+        let slots = s + 1;
+        ring.clear();
+        ring.resize(slots * pw, 0);
+        let across = |ring: &mut Vec<u8>, r: usize| {
+            let row = &below[r * pw..(r + 1) * pw];
+            let out = &mut ring[(r % slots) * pw..(r % slots + 1) * pw];
+            for (o, (&a, &b)) in out.iter_mut().zip(row.iter().zip(&row[s..])) {
+                *o = a.max(b);
+            }
+            out[pw - s..].copy_from_slice(&row[pw - s..]);
+        };
+        for r in 0..s.min(ph) {
+            across(&mut ring, r);
         }
         let mut next = buffers.empty_u8(pw * ph);
         for y in 0..ph {
-            let here = &across[y * pw..(y + 1) * pw];
+            let here = (y % slots) * pw;
             if y + s < ph {
-                max_onto(&mut next, here, &across[(y + s) * pw..(y + s + 1) * pw]);
+                across(&mut ring, y + s);
+                let there = ((y + s) % slots) * pw;
+                max_onto(&mut next, &ring[here..here + pw], &ring[there..there + pw]);
             } else {
-                next.extend_from_slice(here);
+                next.extend_from_slice(&ring[here..here + pw]);
             }
         }
         levels.push(next);
     }
-    buffers.give_u8(across);
     levels
 }
 
