@@ -652,8 +652,8 @@ impl ScoreField {
                 let x = origin.x_m + c * p.x_m - s * p.y_m;
                 let y = origin.y_m + s * p.x_m + c * p.y_m;
                 (
-                    ((x - self.origin[0]) / res).floor() as i64,
-                    ((y - self.origin[1]) / res).floor() as i64,
+                    floor_i64((x - self.origin[0]) / res),
+                    floor_i64((y - self.origin[1]) / res),
                 )
             })
             .collect()
@@ -781,6 +781,19 @@ fn stamp(
                 *c = (*c).max(v);
             }
         }
+    }
+}
+
+/// `v.floor() as i64` without the call: x86-64's baseline has no SSE4.1
+/// rounding, so `floor` is a libm call, one per point and rotation of the
+/// search. A truncation, one lower where it went up (negative non-integer
+/// values); the same for NaN, infinities and values past i64's range.
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v {
+        t.saturating_sub(1)
+    } else {
+        t
     }
 }
 
@@ -1096,6 +1109,28 @@ mod tests {
             }
         }
         best.1
+    }
+
+    #[test]
+    fn floor_i64_is_floor() {
+        for v in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1.0,
+            -1.0 - 1e-15,
+            3.0,
+            3.0 - 1e-15,
+            -1e-300,
+            1e19,
+            -1e19,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
     }
 
     #[test]
