@@ -355,21 +355,33 @@ impl PoseGraph {
         opts: &OptimizeOptions,
         system: Option<&mut LinearSystem>,
     ) -> OptimizeReport {
-        let initial_chi2 = self.chi2();
+        let Some(system) = system else {
+            let initial_chi2 = self.chi2();
+            return OptimizeReport {
+                initial_chi2,
+                final_chi2: initial_chi2,
+                final_cost: self.cost(opts.robust_kernel, opts.robust_edges),
+                iterations: 0,
+                converged: true,
+                stop: StopReason::Empty,
+                final_lambda: 0.0,
+            };
+        };
+        // Without a kernel the cost is the χ², the same sum.
+        let initial_chi2 = system.cost(self, None, opts.robust_edges);
+        let mut cost = match opts.robust_kernel {
+            None => initial_chi2,
+            kernel => system.cost(self, kernel, opts.robust_edges),
+        };
         let mut report = OptimizeReport {
             initial_chi2,
             final_chi2: initial_chi2,
-            final_cost: self.cost(opts.robust_kernel, opts.robust_edges),
+            final_cost: cost,
             iterations: 0,
             converged: false,
             stop: StopReason::Empty,
             final_lambda: 0.0,
         };
-        let Some(system) = system else {
-            report.converged = true;
-            return report;
-        };
-        let mut cost = report.final_cost;
         let mut lambda = 0.0;
         let mut lambda_min = 0.0;
         report.stop = StopReason::MaxIterations;
@@ -388,7 +400,7 @@ impl PoseGraph {
                 // Already at a stationary point: no step can help.
                 report.stop = StopReason::Converged;
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             }
             let mut accepted = None;
             for _ in 0..=opts.lm_max_rejections {
@@ -397,7 +409,7 @@ impl PoseGraph {
                 let Some(step) = system.solve(lambda) else {
                     if opts.algorithm == Algorithm::GaussNewton {
                         report.stop = StopReason::Singular;
-                        return self.finish(report, opts, cost, lambda);
+                        return self.finish(system, report, opts, cost, lambda);
                     }
                     lambda = lambda.max(lambda_min) * opts.lm_lambda_factor;
                     continue;
@@ -425,7 +437,7 @@ impl PoseGraph {
                 // No step lowers the cost: this is the minimum to the
                 // precision the linearisation allows.
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             };
             let decrease = cost - new_cost;
             cost = new_cost;
@@ -437,20 +449,26 @@ impl PoseGraph {
             {
                 report.stop = StopReason::Converged;
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             }
         }
-        self.finish(report, opts, cost, lambda)
+        self.finish(system, report, opts, cost, lambda)
     }
 
     fn finish(
         &self,
+        system: &mut LinearSystem,
         mut report: OptimizeReport,
         opts: &OptimizeOptions,
         cost: f64,
         lambda: f64,
     ) -> OptimizeReport {
-        report.final_chi2 = self.chi2();
+        // `cost` is the cost at the poses as they are (a rejected step's
+        // are restored), so without a kernel it is their χ².
+        report.final_chi2 = match opts.robust_kernel {
+            None => cost,
+            Some(_) => system.cost(self, None, opts.robust_edges),
+        };
         report.final_cost = cost;
         report.final_lambda = if opts.algorithm == Algorithm::LevenbergMarquardt {
             lambda
