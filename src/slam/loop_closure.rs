@@ -869,8 +869,8 @@ fn quantise_up(score: &[f32], out: &mut Vec<u8>) {
     // 255·v + ½ rounded to the nearest integer is at least 255·v, less the
     // f32 rounding of the two sums (~3e-5, which `BOUND_MARGIN` covers),
     // and 0 for v = 0. Adding 2^23 does that rounding and leaves the
-    // integer in the mantissa's low bits: this loop vectorises, where one
-    // with a float-to-int cast was a third of a submap's build.
+    // integer in the mantissa's low bits (once a vectorised pass over the
+    // whole f32 field; now only the disc's values, the same bytes).
     out.extend(score.iter().map(|&v| {
         let x = v * 255.0 + 0.5 + 8_388_608.0;
         (x.to_bits() & 0x7f_ffff).min(255) as u8
