@@ -608,6 +608,11 @@ struct LinearSystem {
     /// edge's error and Jacobians took five or six `sin_cos`, of three angles.
     trig_z: Vec<(f64, f64)>,
     trig_node: Vec<(f64, f64)>,
+    /// Per edge, [`info`] (symmetrised once, not at every pass), and the
+    /// damped diagonal and negated gradient a solve hands the solver.
+    omega: Vec<Matrix3<f64>>,
+    damped: Vec<Matrix3<f64>>,
+    neg_b: Vec<Vector3<f64>>,
 }
 
 impl LinearSystem {
@@ -662,6 +667,9 @@ impl LinearSystem {
                 .map(|e| e.measurement.theta_rad.sin_cos())
                 .collect(),
             trig_node: Vec::with_capacity(graph.nodes.len()),
+            omega: graph.edges.iter().map(info).collect(),
+            damped: Vec::with_capacity(n),
+            neg_b: Vec::with_capacity(n),
         })
     }
 
@@ -675,7 +683,7 @@ impl LinearSystem {
     /// [`PoseGraph::cost`] at the graph's poses, the same sum.
     fn cost(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) -> f64 {
         self.take_trig(graph);
-        let (trig_node, trig_z) = (&self.trig_node, &self.trig_z);
+        let (trig_node, trig_z, omega) = (&self.trig_node, &self.trig_z, &self.omega);
         graph
             .edges
             .iter()
@@ -684,7 +692,7 @@ impl LinearSystem {
             .map(|(k, e)| {
                 let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
                 let err = edge_error_trig(xi, xj, e, trig_node[e.from], trig_z[k]);
-                let s = (err.transpose() * info(e) * err)[0];
+                let s = (err.transpose() * omega[k] * err)[0];
                 match kernel {
                     Some(kernel) if on.applies(e) => kernel.eval(s).0,
                     _ => s,
@@ -710,7 +718,7 @@ impl LinearSystem {
                 ji *= frame_rotation(ti);
                 jj *= frame_rotation(tj);
             }
-            let mut omega = info(e);
+            let mut omega = self.omega[k];
             if let Some(kernel) = kernel.filter(|_| on.applies(e)) {
                 let s = (err.transpose() * omega * err)[0];
                 omega *= kernel.eval(s).1;
@@ -747,9 +755,12 @@ impl LinearSystem {
     /// Solves `(H + λI) Δ = −b`.
     fn solve(&mut self, lambda: f64) -> Option<Vec<Vector3<f64>>> {
         let damp = Matrix3::identity() * lambda;
-        let diag: Vec<Matrix3<f64>> = self.diag.iter().map(|d| d + damp).collect();
-        let neg_b: Vec<Vector3<f64>> = self.rhs.iter().map(|b| -b).collect();
-        self.solver.factor_and_solve(&diag, &self.off, &neg_b)
+        self.damped.clear();
+        self.damped.extend(self.diag.iter().map(|d| d + damp));
+        self.neg_b.clear();
+        self.neg_b.extend(self.rhs.iter().map(|b| -b));
+        self.solver
+            .factor_and_solve(&self.damped, &self.off, &self.neg_b)
     }
 
     /// The decrease of the quadratic model for the step: `Δᵀ(λΔ − b)`.
