@@ -367,7 +367,7 @@ impl OldSubmap {
     /// Gives the field's arrays to `buffers` for the next submap.
     pub fn recycle(self, buffers: &mut FieldBuffers) {
         if let Some(f) = self.field {
-            buffers.give_f32(f.score);
+            buffers.give_u8(f.score);
             for level in f.levels {
                 buffers.give_u8(level);
             }
@@ -378,7 +378,10 @@ impl OldSubmap {
         self.target.get_or_init(|| Target::new(self.points.clone()))
     }
 
-    /// Approximate heap size, bytes (the mapper bounds its cache by it).
+    /// Approximate heap size, bytes (the mapper bounds its cache by it),
+    /// the score counted at 4 bytes a cell as when it was f32: which
+    /// submaps the cache keeps decides which are rebuilt from bent poses,
+    /// and so which closures are found.
     pub fn bytes(&self) -> usize {
         let field = self.field.as_ref().map_or(0, |f| {
             4 * f.score.len() + f.levels.iter().map(Vec::len).sum::<usize>()
@@ -392,9 +395,8 @@ impl OldSubmap {
 /// pages for its arrays, which zeroing an old array avoids.
 #[derive(Debug, Default)]
 pub struct FieldBuffers {
-    scores: Vec<Vec<f32>>,
     bytes: Vec<Vec<u8>>,
-    /// Heap held by both, bytes.
+    /// Heap held, bytes.
     held: usize,
 }
 
@@ -434,16 +436,12 @@ impl FieldBuffers {
         }
     }
 
-    fn zeroed_f32(&mut self, n: usize) -> Vec<f32> {
-        Self::zeroed(&mut self.scores, &mut self.held, n, 0.0)
+    fn zeroed_u8(&mut self, n: usize) -> Vec<u8> {
+        Self::zeroed(&mut self.bytes, &mut self.held, n, 0)
     }
 
     fn empty_u8(&mut self, n: usize) -> Vec<u8> {
         Self::empty(&mut self.bytes, &mut self.held, n)
-    }
-
-    fn give_f32(&mut self, v: Vec<f32>) {
-        Self::give(&mut self.scores, &mut self.held, v);
     }
 
     fn give_u8(&mut self, v: Vec<u8>) {
@@ -465,9 +463,14 @@ struct ScoreField {
     resolution_m: f64,
     width: usize,
     height: usize,
-    /// `width` × `height` scores, stored padded by `pad` cells below and
-    /// left as the levels are.
-    score: Vec<f32>,
+    /// `width` × `height` scores as codes into `values`, stored padded by
+    /// `pad` cells below and left as the levels are. A cell's score is that
+    /// of its nearest hit cell's distance, one of the few the disc holds:
+    /// a byte a cell, not an f32, makes the array to zero and stamp a
+    /// quarter the size, and the scores are the same f32s.
+    score: Vec<u8>,
+    /// Code → score, increasing (code 0 scores 0).
+    values: [f32; 256],
     /// One offset of the window (`window_step_m`), in cells.
     step_cells: i64,
     /// `levels[h - 1][c]` is the best score at `c + (i, j)·step_cells` over
@@ -521,15 +524,43 @@ impl ScoreField {
         // values within the margin are the same, past it they were < 4e-6.
         let k = res * res / (2.0 * opts.score_sigma_m * opts.score_sigma_m);
         let r = (margin_m / res).ceil() as i64;
-        // The disc as one run of values per row (dy, first dx, values), so
-        // each stamp is a few slice maxima the compiler vectorises.
-        let disc: Vec<(i64, i64, Vec<f32>)> = (-r..=r)
+        // The disc's squared distances (in cells), each a code: the nearest
+        // the highest, so that the max of codes is the code of the max
+        // score. Past 255 of them (a field under 2 cm) the farthest go.
+        let mut d2: Vec<i64> = (-r..=r)
+            .flat_map(|dy| {
+                let half = ((r * r - dy * dy) as f64).sqrt().floor() as i64;
+                (-half..=half).map(move |dx| dx * dx + dy * dy)
+            })
+            .collect();
+        d2.sort_unstable();
+        d2.dedup();
+        d2.truncate(255);
+        let code_of = |d: i64| d2.binary_search(&d).map_or(0, |i| (d2.len() - i) as u8);
+        let mut values = [0.0f32; 256];
+        for (i, &d) in d2.iter().enumerate() {
+            values[d2.len() - i] = (-(d as f64) * k).exp() as f32;
+        }
+        // The disc as one run of codes per row (dy, first dx, codes), so
+        // each stamp is a few slice maxima the compiler vectorises; the
+        // same for the scores in 255ths (see `quantise_up`, which keeps
+        // the order, so the max of those is that of the max score).
+        let disc: Vec<(i64, i64, Vec<u8>)> = (-r..=r)
             .map(|dy| {
                 let half = ((r * r - dy * dy) as f64).sqrt().floor() as i64;
-                let values = (-half..=half)
-                    .map(|dx| (-((dx * dx + dy * dy) as f64) * k).exp() as f32)
+                let codes = (-half..=half)
+                    .map(|dx| code_of(dx * dx + dy * dy))
                     .collect();
-                (dy, -half, values)
+                (dy, -half, codes)
+            })
+            .collect();
+        let disc_255: Vec<(i64, i64, Vec<u8>)> = disc
+            .iter()
+            .map(|(dy, dx0, codes)| {
+                let scores: Vec<f32> = codes.iter().map(|&c| values[usize::from(c)]).collect();
+                let mut bytes = Vec::with_capacity(scores.len());
+                quantise_up(&scores, &mut bytes);
+                (*dy, *dx0, bytes)
             })
             .collect();
         // The score is kept padded as its levels are (see `max_pool_levels`).
@@ -537,28 +568,16 @@ impl ScoreField {
         let pad = ((1 << LEVELS) - 1) * step_cells;
         let (w, h) = (width as i64, height as i64);
         let pw = w + pad;
-        let mut score = buffers.zeroed_f32((pw * (h + pad)) as usize);
-        for &(cx, cy) in &cells {
-            for (dy, dx0, values) in &disc {
-                let y = cy + dy;
-                if y < 0 || y >= h {
-                    continue;
-                }
-                let x0 = cx + dx0;
-                let (lo, hi) = (x0.max(0), (x0 + values.len() as i64).min(w));
-                if lo >= hi {
-                    continue;
-                }
-                let row = ((y + pad) * pw + pad) as usize;
-                let cells = &mut score[row + lo as usize..row + hi as usize];
-                let values = &values[(lo - x0) as usize..(hi - x0) as usize];
-                for (c, &v) in cells.iter_mut().zip(values) {
-                    *c = if v > *c { v } else { *c };
-                }
-            }
-        }
-        let mut bytes = buffers.empty_u8(score.len());
-        quantise_up(&score, &mut bytes);
+        let mut score = buffers.zeroed_u8((pw * (h + pad)) as usize);
+        let mut bytes = buffers.zeroed_u8(score.len());
+        stamp_both(
+            [&mut score, &mut bytes],
+            &cells,
+            [&disc, &disc_255],
+            w,
+            h,
+            pad,
+        );
         let levels = max_pool_levels(&bytes, pw as usize, (h + pad) as usize, step_cells, buffers);
         buffers.give_u8(bytes);
         Some(ScoreField {
@@ -567,22 +586,32 @@ impl ScoreField {
             width,
             height,
             score,
+            values,
             step_cells,
             levels,
             pad,
         })
     }
 
-    /// The sum of `map` at `cells` shifted by (ox, oy); cells off the map score 0.
+    /// The sum of the scores of `codes` at `cells` shifted by (ox, oy);
+    /// cells off the map score 0.
     // Not inlined: inside the search its accumulator was kept on the stack.
     #[inline(never)]
-    fn total(map: &[f32], width: i64, height: i64, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
+    fn total(
+        codes: &[u8],
+        values: &[f32; 256],
+        width: i64,
+        height: i64,
+        cells: &[(i64, i64)],
+        ox: i64,
+        oy: i64,
+    ) -> f32 {
         let mut total = 0.0f32;
         for &(cx, cy) in cells {
             let (x, y) = (cx + ox, cy + oy);
             // One unsigned test per axis covers both ends.
             if (x as u64) < (width as u64) && (y as u64) < (height as u64) {
-                total += map[(y * width + x) as usize];
+                total += values[usize::from(codes[(y * width + x) as usize])];
             }
         }
         total
@@ -623,8 +652,8 @@ impl ScoreField {
                 let x = origin.x_m + c * p.x_m - s * p.y_m;
                 let y = origin.y_m + s * p.x_m + c * p.y_m;
                 (
-                    ((x - self.origin[0]) / res).floor() as i64,
-                    ((y - self.origin[1]) / res).floor() as i64,
+                    floor_i64((x - self.origin[0]) / res),
+                    floor_i64((y - self.origin[1]) / res),
                 )
             })
             .collect()
@@ -653,38 +682,195 @@ impl ScoreField {
 
     fn score_at(&self, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
         let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        Self::total(&self.score, w, h, cells, ox + self.pad, oy + self.pad)
-    }
-
-    /// At least [`Self::score_at`] for every offset of the level-`level`
-    /// block from (ox, oy) (2^level offsets a side; level ≥ 1).
-    fn bound_at(&self, level: usize, cells: &[(i64, i64)], ox: i64, oy: i64) -> f32 {
-        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
-        let sum = Self::total_u8(
-            &self.levels[level - 1],
+        Self::total(
+            &self.score,
+            &self.values,
             w,
             h,
             cells,
             ox + self.pad,
             oy + self.pad,
-        );
+        )
+    }
+
+    /// `cells` split for the bounds of offsets up to `reach` cells along
+    /// each axis (see [`Placed`]).
+    fn place(&self, cells: Vec<(i64, i64)>, reach: i64) -> Placed {
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        let mut inside = Vec::with_capacity(cells.len());
+        let mut edge = Vec::new();
+        for &(cx, cy) in &cells {
+            let (x, y) = (cx + self.pad, cy + self.pad);
+            if x - reach >= 0 && x + reach < w && y - reach >= 0 && y + reach < h {
+                inside.push((y * w + x) as usize);
+            } else if x + reach >= 0 && x - reach < w && y + reach >= 0 && y - reach < h {
+                edge.push((cx, cy));
+            }
+        }
+        Placed {
+            cells,
+            inside,
+            edge,
+        }
+    }
+
+    /// At least [`Self::score_at`] for every offset of the level-`level`
+    /// block from (ox, oy) (2^level offsets a side; level ≥ 1), (ox, oy)
+    /// within the reach `placed` was placed for.
+    fn bound_at(&self, level: usize, placed: &Placed, ox: i64, oy: i64) -> f32 {
+        let (w, h) = (self.width as i64 + self.pad, self.height as i64 + self.pad);
+        let map = &self.levels[level - 1];
+        // Wrapping: the shift may be negative, the index it reaches is not.
+        let shift = (oy * w + ox) as usize;
+        let inside: u32 = placed
+            .inside
+            .iter()
+            .map(|&i| u32::from(map[i.wrapping_add(shift)]))
+            .sum();
+        let sum = inside + Self::total_u8(map, w, h, &placed.edge, ox + self.pad, oy + self.pad);
         // Each byte is at least 255 × its cell's score; the margin covers
         // the rounding of `score_at`'s f32 sum.
         (f64::from(sum) / 255.0 + BOUND_MARGIN) as f32
     }
 }
 
+/// A rotation's cells (from [`ScoreField::cells_of`]) ready for the
+/// bounds, whose sums are of integers and so may be taken in any order:
+/// those inside the padded field at every offset of the window as indices
+/// at offset 0, summed without tests (on MIT-CSAIL the tests were most of
+/// the search's time), the few that leave it at some offsets as cells,
+/// and none of those off it at every offset.
+struct Placed {
+    /// All of them, in order, for [`ScoreField::score_at`]'s f32 sum.
+    cells: Vec<(i64, i64)>,
+    inside: Vec<usize>,
+    edge: Vec<(i64, i64)>,
+}
+
 /// A level's bound is raised by this over its 255ths' sum, far more than
 /// the f32 rounding of a sum of a few hundred scores.
 const BOUND_MARGIN: f64 = 1e-3;
+
+/// `disc`'s runs (dy, first dx, values) stamped with max on `grid` (`w`
+/// × `h` cells padded by `pad` below and left) at each of `cells`,
+/// clipped to the unpadded cells.
+fn stamp(
+    grid: &mut [u8],
+    cells: &[(i64, i64)],
+    disc: &[(i64, i64, Vec<u8>)],
+    w: i64,
+    h: i64,
+    pad: i64,
+) {
+    let pw = w + pad;
+    for &(cx, cy) in cells {
+        for (dy, dx0, values) in disc {
+            let y = cy + dy;
+            if y < 0 || y >= h {
+                continue;
+            }
+            let x0 = cx + dx0;
+            let (lo, hi) = (x0.max(0), (x0 + values.len() as i64).min(w));
+            if lo >= hi {
+                continue;
+            }
+            let row = ((y + pad) * pw + pad) as usize;
+            let run = &mut grid[row + lo as usize..row + hi as usize];
+            let values = &values[(lo - x0) as usize..(hi - x0) as usize];
+            for (c, &v) in run.iter_mut().zip(values) {
+                *c = (*c).max(v);
+            }
+        }
+    }
+}
+
+/// `v.floor() as i64` without the call: x86-64's baseline has no SSE4.1
+/// rounding, so `floor` is a libm call, one per point and rotation of the
+/// search. A truncation, one lower where it went up (negative non-integer
+/// values); the same for NaN, infinities and values past i64's range.
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// Cells a side of [`stamp_both`]'s fixed runs.
+const RUN: usize = 32;
+
+/// [`stamp`] of `discs[i]` on `grids[i]` (same cells and layout), each row
+/// of a disc that fits a run of [`RUN`] cells (radius under `RUN`/2) as
+/// one, from dx = −`RUN`/2, where the disc lies inside the field: a
+/// fixed-length max the compiler vectorises, where the clipped runs of a
+/// few cells were a slice's bookkeeping each. The run's cells past the
+/// disc are zeros, which leave a grid as it was (those past the row's end
+/// are the next row's padding).
+fn stamp_both(
+    grids: [&mut [u8]; 2],
+    cells: &[(i64, i64)],
+    discs: [&[(i64, i64, Vec<u8>)]; 2],
+    w: i64,
+    h: i64,
+    pad: i64,
+) {
+    let [a, b] = grids;
+    let half = (RUN / 2) as i64;
+    let r = discs[0]
+        .iter()
+        .map(|(dy, _, _)| dy.abs())
+        .max()
+        .unwrap_or(0);
+    let wide: Vec<(i64, [u8; RUN], [u8; RUN])> = if r < half {
+        discs[0]
+            .iter()
+            .zip(discs[1])
+            .map(|((dy, dx0, va), (_, _, vb))| {
+                let at = (dx0 + half) as usize;
+                let (mut ra, mut rb) = ([0u8; RUN], [0u8; RUN]);
+                ra[at..at + va.len()].copy_from_slice(va);
+                rb[at..at + vb.len()].copy_from_slice(vb);
+                (*dy, ra, rb)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let pw = w + pad;
+    let len = a.len().min(b.len()) as i64;
+    for &(cx, cy) in cells {
+        let fits = !wide.is_empty()
+            && cx >= r
+            && cx + r < w
+            && cy >= r
+            && cy + r < h
+            && pad + cx >= half
+            && (cy + r + pad) * pw + pad + cx - half + RUN as i64 <= len;
+        if !fits {
+            stamp(a, &[(cx, cy)], discs[0], w, h, pad);
+            stamp(b, &[(cx, cy)], discs[1], w, h, pad);
+            continue;
+        }
+        for (dy, ra, rb) in &wide {
+            let start = ((cy + dy + pad) * pw + pad + cx - half) as usize;
+            let ga = <&mut [u8; RUN]>::try_from(&mut a[start..start + RUN]).expect("a run");
+            let gb = <&mut [u8; RUN]>::try_from(&mut b[start..start + RUN]).expect("a run");
+            for i in 0..RUN {
+                ga[i] = ga[i].max(ra[i]);
+                gb[i] = gb[i].max(rb[i]);
+            }
+        }
+    }
+}
 
 /// Scores in 255ths, rounded up (0 stays 0), appended to `out`.
 fn quantise_up(score: &[f32], out: &mut Vec<u8>) {
     // 255·v + ½ rounded to the nearest integer is at least 255·v, less the
     // f32 rounding of the two sums (~3e-5, which `BOUND_MARGIN` covers),
     // and 0 for v = 0. Adding 2^23 does that rounding and leaves the
-    // integer in the mantissa's low bits: this loop vectorises, where one
-    // with a float-to-int cast was a third of a submap's build.
+    // integer in the mantissa's low bits (once a vectorised pass over the
+    // whole f32 field; now only the disc's values, the same bytes).
     out.extend(score.iter().map(|&v| {
         let x = v * 255.0 + 0.5 + 8_388_608.0;
         (x.to_bits() & 0x7f_ffff).min(255) as u8
@@ -710,29 +896,41 @@ fn max_pool_levels(
     let max_onto = |out: &mut Vec<u8>, a: &[u8], b: &[u8]| {
         out.extend(a.iter().zip(b).map(|(&a, &b)| a.max(b)));
     };
-    let mut across = buffers.empty_u8(pw * ph);
+    // The rows' maxima are kept for the s + 1 rows the column maxima read
+    // (a ring, row r at r mod (s + 1)): a whole array of them was written
+    // and read back once per level, a third of the pooling's traffic.
+    let mut ring: Vec<u8> = Vec::new();
     let mut levels: Vec<Vec<u8>> = Vec::with_capacity(LEVELS);
     for level in 1..=LEVELS {
         let below = levels.last().map_or(score, Vec::as_slice);
         let s = ((1usize << (level - 1)) * step as usize).min(pw);
-        across.clear();
-        for y in 0..ph {
-            let row = &below[y * pw..(y + 1) * pw];
-            max_onto(&mut across, &row[..pw - s], &row[s..]);
-            across.extend_from_slice(&row[pw - s..]);
+        let slots = s + 1;
+        ring.clear();
+        ring.resize(slots * pw, 0);
+        let across = |ring: &mut Vec<u8>, r: usize| {
+            let row = &below[r * pw..(r + 1) * pw];
+            let out = &mut ring[(r % slots) * pw..(r % slots + 1) * pw];
+            for (o, (&a, &b)) in out.iter_mut().zip(row.iter().zip(&row[s..])) {
+                *o = a.max(b);
+            }
+            out[pw - s..].copy_from_slice(&row[pw - s..]);
+        };
+        for r in 0..s.min(ph) {
+            across(&mut ring, r);
         }
         let mut next = buffers.empty_u8(pw * ph);
         for y in 0..ph {
-            let here = &across[y * pw..(y + 1) * pw];
+            let here = (y % slots) * pw;
             if y + s < ph {
-                max_onto(&mut next, here, &across[(y + s) * pw..(y + s + 1) * pw]);
+                across(&mut ring, y + s);
+                let there = ((y + s) % slots) * pw;
+                max_onto(&mut next, &ring[here..here + pw], &ring[there..there + pw]);
             } else {
-                next.extend_from_slice(here);
+                next.extend_from_slice(&ring[here..here + pw]);
             }
         }
         levels.push(next);
     }
-    buffers.give_u8(across);
     levels
 }
 
@@ -808,10 +1006,11 @@ fn correlative_search(
     let cells_step = field.step_cells;
     let reach = (opts.window_m / opts.window_step_m).round() as i64;
     let turns = (opts.window_rad / opts.window_step_rad).round() as i64;
-    let rotated: Vec<Vec<(i64, i64)>> = (-turns..=turns)
+    let rotated: Vec<Placed> = (-turns..=turns)
         .map(|kt| {
             let theta = guess.theta_rad + kt as f64 * opts.window_step_rad;
-            field.cells_of(new_points.iter().step_by(stride), guess, theta)
+            let cells = field.cells_of(new_points.iter().step_by(stride), guess, theta);
+            field.place(cells, reach * cells_step)
         })
         .collect();
     // (bound, level, kt, kx, ky): a block of 2^level offsets a side from (kx, ky).
@@ -827,7 +1026,7 @@ fn correlative_search(
     }
     // Best bound last: the stack pops it first.
     blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let scored = rotated.first().map_or(0, Vec::len).max(1);
+    let scored = rotated.first().map_or(0, |p| p.cells.len()).max(1);
     // Under the pre-check by more than the tie-break penalty and rounding
     // could take off, so every pose that passes it is still found.
     let floor = opts.min_search_score * scored as f64 - 0.01;
@@ -838,9 +1037,9 @@ fn correlative_search(
         if f64::from(bound) <= best.0 {
             continue;
         }
-        let cells = &rotated[(kt + turns) as usize];
+        let placed = &rotated[(kt + turns) as usize];
         if level == 0 {
-            let scored = field.offset_score(cells, guess, opts, [kx0, ky0, kt]);
+            let scored = field.offset_score(&placed.cells, guess, opts, [kx0, ky0, kt]);
             if scored.0 > best.0 {
                 best = scored;
                 found = true;
@@ -856,9 +1055,9 @@ fn correlative_search(
             }
             let (ox, oy) = (kx * cells_step, ky * cells_step);
             let b = if level == 1 {
-                field.score_at(cells, ox, oy)
+                field.score_at(&placed.cells, ox, oy)
             } else {
-                field.bound_at(level - 1, cells, ox, oy)
+                field.bound_at(level - 1, placed, ox, oy)
             };
             if f64::from(b) > best.0 {
                 children.push((b, level - 1, kt, kx, ky));
@@ -910,6 +1109,28 @@ mod tests {
             }
         }
         best.1
+    }
+
+    #[test]
+    fn floor_i64_is_floor() {
+        for v in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1.0,
+            -1.0 - 1e-15,
+            3.0,
+            3.0 - 1e-15,
+            -1e-300,
+            1e19,
+            -1e19,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
     }
 
     #[test]

@@ -325,21 +325,63 @@ impl PoseGraph {
 
     /// Minimises the χ² (or the robust cost) over the free nodes' poses.
     pub fn optimize(&mut self, opts: &OptimizeOptions) -> OptimizeReport {
-        let initial_chi2 = self.chi2();
+        let mut system = LinearSystem::new(self, opts.retraction);
+        self.optimize_on(opts, system.as_mut())
+    }
+
+    /// [`Self::optimize`] with each of `passes` in turn, each from where
+    /// the last left the poses: the passes share the linear system's
+    /// symbolic part (the edges are the same), built once.
+    pub fn optimize_passes(&mut self, passes: &[OptimizeOptions]) -> Vec<OptimizeReport> {
+        let mut system: Option<LinearSystem> = None;
+        let mut reports = Vec::with_capacity(passes.len());
+        for (i, opts) in passes.iter().enumerate() {
+            if i == 0
+                || system
+                    .as_ref()
+                    .is_some_and(|s| s.retraction != opts.retraction)
+            {
+                system = LinearSystem::new(self, opts.retraction);
+            }
+            reports.push(self.optimize_on(opts, system.as_mut()));
+        }
+        reports
+    }
+
+    /// [`Self::optimize`] on `system`, built for this graph's edges and
+    /// `opts.retraction`; `None` when there is nothing to optimise.
+    fn optimize_on(
+        &mut self,
+        opts: &OptimizeOptions,
+        system: Option<&mut LinearSystem>,
+    ) -> OptimizeReport {
+        let Some(system) = system else {
+            let initial_chi2 = self.chi2();
+            return OptimizeReport {
+                initial_chi2,
+                final_chi2: initial_chi2,
+                final_cost: self.cost(opts.robust_kernel, opts.robust_edges),
+                iterations: 0,
+                converged: true,
+                stop: StopReason::Empty,
+                final_lambda: 0.0,
+            };
+        };
+        // Without a kernel the cost is the χ², the same sum.
+        let initial_chi2 = system.cost(self, None, opts.robust_edges);
+        let mut cost = match opts.robust_kernel {
+            None => initial_chi2,
+            kernel => system.cost(self, kernel, opts.robust_edges),
+        };
         let mut report = OptimizeReport {
             initial_chi2,
             final_chi2: initial_chi2,
-            final_cost: self.cost(opts.robust_kernel, opts.robust_edges),
+            final_cost: cost,
             iterations: 0,
             converged: false,
             stop: StopReason::Empty,
             final_lambda: 0.0,
         };
-        let Some(mut system) = LinearSystem::new(self, opts.retraction) else {
-            report.converged = true;
-            return report;
-        };
-        let mut cost = report.final_cost;
         let mut lambda = 0.0;
         let mut lambda_min = 0.0;
         report.stop = StopReason::MaxIterations;
@@ -358,7 +400,7 @@ impl PoseGraph {
                 // Already at a stationary point: no step can help.
                 report.stop = StopReason::Converged;
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             }
             let mut accepted = None;
             for _ in 0..=opts.lm_max_rejections {
@@ -367,13 +409,13 @@ impl PoseGraph {
                 let Some(step) = system.solve(lambda) else {
                     if opts.algorithm == Algorithm::GaussNewton {
                         report.stop = StopReason::Singular;
-                        return self.finish(report, opts, cost, lambda);
+                        return self.finish(system, report, opts, cost, lambda);
                     }
                     lambda = lambda.max(lambda_min) * opts.lm_lambda_factor;
                     continue;
                 };
-                let saved = self.apply(&system, &step);
-                let new_cost = self.cost(opts.robust_kernel, opts.robust_edges);
+                let saved = self.apply(system, &step);
+                let new_cost = system.cost(self, opts.robust_kernel, opts.robust_edges);
                 if opts.algorithm == Algorithm::GaussNewton {
                     accepted = Some((new_cost, step));
                     break;
@@ -387,7 +429,7 @@ impl PoseGraph {
                     break;
                 }
                 // 5. Rejected: undo and damp harder.
-                self.restore(&system, &saved);
+                self.restore(system, &saved);
                 lambda = lambda.max(lambda_min) * opts.lm_lambda_factor;
             }
             let Some((new_cost, step)) = accepted else {
@@ -395,7 +437,7 @@ impl PoseGraph {
                 // No step lowers the cost: this is the minimum to the
                 // precision the linearisation allows.
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             };
             let decrease = cost - new_cost;
             cost = new_cost;
@@ -407,20 +449,26 @@ impl PoseGraph {
             {
                 report.stop = StopReason::Converged;
                 report.converged = true;
-                return self.finish(report, opts, cost, lambda);
+                return self.finish(system, report, opts, cost, lambda);
             }
         }
-        self.finish(report, opts, cost, lambda)
+        self.finish(system, report, opts, cost, lambda)
     }
 
     fn finish(
         &self,
+        system: &mut LinearSystem,
         mut report: OptimizeReport,
         opts: &OptimizeOptions,
         cost: f64,
         lambda: f64,
     ) -> OptimizeReport {
-        report.final_chi2 = self.chi2();
+        // `cost` is the cost at the poses as they are (a rejected step's
+        // are restored), so without a kernel it is their χ².
+        report.final_chi2 = match opts.robust_kernel {
+            None => cost,
+            Some(_) => system.cost(self, None, opts.robust_edges),
+        };
         report.final_cost = cost;
         report.final_lambda = if opts.algorithm == Algorithm::LevenbergMarquardt {
             lambda
@@ -478,23 +526,48 @@ fn exp(delta: Vector3<f64>) -> Pose2 {
     }
 }
 
-/// `diag(R(θ), 1)`: a step in a pose's frame expressed in the map frame.
-fn frame_rotation(theta_rad: f64) -> Matrix3<f64> {
-    let (s, c) = theta_rad.sin_cos();
+/// `diag(R(θ), 1)`, from θ's sine and cosine: a step in a pose's frame
+/// expressed in the map frame.
+fn frame_rotation((s, c): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
 /// g2o's `EdgeSE2` error `t2v(Z⁻¹ · (Xi⁻¹ · Xj))`.
 fn edge_error(xi: Pose2, xj: Pose2, e: &Edge) -> Vector3<f64> {
-    let d = se2::relative(e.measurement, se2::relative(xi, xj));
+    edge_error_trig(
+        xi,
+        xj,
+        e,
+        xi.theta_rad.sin_cos(),
+        e.measurement.theta_rad.sin_cos(),
+    )
+}
+
+/// [`edge_error`] given the sines and cosines of `xi`'s and the
+/// measurement's angles.
+fn edge_error_trig(
+    xi: Pose2,
+    xj: Pose2,
+    e: &Edge,
+    trig_i: (f64, f64),
+    trig_z: (f64, f64),
+) -> Vector3<f64> {
+    let d = se2::relative_trig(e.measurement, trig_z, se2::relative_trig(xi, trig_i, xj));
     Vector3::new(d.x_m, d.y_m, d.theta_rad)
 }
 
 /// The error and its Jacobians with respect to additive updates of `xi`
-/// and `xj` (g2o's `EdgeSE2::linearizeOplus`).
-fn linearize_edge(xi: Pose2, xj: Pose2, e: &Edge) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
-    let err = edge_error(xi, xj, e);
-    let (si, ci) = xi.theta_rad.sin_cos();
+/// and `xj` (g2o's `EdgeSE2::linearizeOplus`), given the sines and
+/// cosines of `xi`'s and the measurement's angles.
+fn linearize_edge(
+    xi: Pose2,
+    xj: Pose2,
+    e: &Edge,
+    trig_i: (f64, f64),
+    trig_z: (f64, f64),
+) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
+    let err = edge_error_trig(xi, xj, e, trig_i, trig_z);
+    let (si, ci) = trig_i;
     let dx = xj.x_m - xi.x_m;
     let dy = xj.y_m - xi.y_m;
     let ai = Matrix3::new(
@@ -510,7 +583,7 @@ fn linearize_edge(xi: Pose2, xj: Pose2, e: &Edge) -> (Vector3<f64>, Matrix3<f64>
     );
     let aj = Matrix3::new(ci, si, 0.0, -si, ci, 0.0, 0.0, 0.0, 1.0);
     // Rotate by Z⁻¹.
-    let (sz, cz) = e.measurement.theta_rad.sin_cos();
+    let (sz, cz) = trig_z;
     let rz = Matrix3::new(cz, sz, 0.0, -sz, cz, 0.0, 0.0, 0.0, 1.0);
     (err, rz * ai, rz * aj)
 }
@@ -530,6 +603,16 @@ struct LinearSystem {
     rhs: Vec<Vector3<f64>>,
     solver: solver::Solver,
     retraction: Retraction,
+    /// Per edge, the sine and cosine of its measurement's angle, and per
+    /// node those of its pose's at the last pass over the edges: each
+    /// edge's error and Jacobians took five or six `sin_cos`, of three angles.
+    trig_z: Vec<(f64, f64)>,
+    trig_node: Vec<(f64, f64)>,
+    /// Per edge, [`info`] (symmetrised once, not at every pass), and the
+    /// damped diagonal and negated gradient a solve hands the solver.
+    omega: Vec<Matrix3<f64>>,
+    damped: Vec<Matrix3<f64>>,
+    neg_b: Vec<Vector3<f64>>,
 }
 
 impl LinearSystem {
@@ -578,10 +661,48 @@ impl LinearSystem {
             rhs: vec![Vector3::zeros(); n],
             solver,
             retraction,
+            trig_z: graph
+                .edges
+                .iter()
+                .map(|e| e.measurement.theta_rad.sin_cos())
+                .collect(),
+            trig_node: Vec::with_capacity(graph.nodes.len()),
+            omega: graph.edges.iter().map(info).collect(),
+            damped: Vec::with_capacity(n),
+            neg_b: Vec::with_capacity(n),
         })
     }
 
+    /// Each node's `sin_cos` of its angle into `trig_node`.
+    fn take_trig(&mut self, graph: &PoseGraph) {
+        self.trig_node.clear();
+        self.trig_node
+            .extend(graph.nodes.iter().map(|n| n.pose.theta_rad.sin_cos()));
+    }
+
+    /// [`PoseGraph::cost`] at the graph's poses, the same sum.
+    fn cost(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) -> f64 {
+        self.take_trig(graph);
+        let (trig_node, trig_z, omega) = (&self.trig_node, &self.trig_z, &self.omega);
+        graph
+            .edges
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| graph.usable(e))
+            .map(|(k, e)| {
+                let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
+                let err = edge_error_trig(xi, xj, e, trig_node[e.from], trig_z[k]);
+                let s = (err.transpose() * omega[k] * err)[0];
+                match kernel {
+                    Some(kernel) if on.applies(e) => kernel.eval(s).0,
+                    _ => s,
+                }
+            })
+            .sum()
+    }
+
     fn linearize(&mut self, graph: &PoseGraph, kernel: Option<RobustKernel>, on: RobustEdges) {
+        self.take_trig(graph);
         self.diag.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.off.iter_mut().for_each(|m| *m = Matrix3::zeros());
         self.rhs.iter_mut().for_each(|v| *v = Vector3::zeros());
@@ -590,13 +711,14 @@ impl LinearSystem {
                 continue;
             }
             let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
-            let (err, mut ji, mut jj) = linearize_edge(xi, xj, e);
+            let (ti, tj) = (self.trig_node[e.from], self.trig_node[e.to]);
+            let (err, mut ji, mut jj) = linearize_edge(xi, xj, e, ti, self.trig_z[k]);
             if self.retraction == Retraction::Exponential {
                 // d(x, y, θ) = diag(R(θ), 1) δ for X · Exp(δ), to first order.
-                ji *= frame_rotation(xi.theta_rad);
-                jj *= frame_rotation(xj.theta_rad);
+                ji *= frame_rotation(ti);
+                jj *= frame_rotation(tj);
             }
-            let mut omega = info(e);
+            let mut omega = self.omega[k];
             if let Some(kernel) = kernel.filter(|_| on.applies(e)) {
                 let s = (err.transpose() * omega * err)[0];
                 omega *= kernel.eval(s).1;
@@ -633,9 +755,12 @@ impl LinearSystem {
     /// Solves `(H + λI) Δ = −b`.
     fn solve(&mut self, lambda: f64) -> Option<Vec<Vector3<f64>>> {
         let damp = Matrix3::identity() * lambda;
-        let diag: Vec<Matrix3<f64>> = self.diag.iter().map(|d| d + damp).collect();
-        let neg_b: Vec<Vector3<f64>> = self.rhs.iter().map(|b| -b).collect();
-        self.solver.factor_and_solve(&diag, &self.off, &neg_b)
+        self.damped.clear();
+        self.damped.extend(self.diag.iter().map(|d| d + damp));
+        self.neg_b.clear();
+        self.neg_b.extend(self.rhs.iter().map(|b| -b));
+        self.solver
+            .factor_and_solve(&self.damped, &self.off, &self.neg_b)
     }
 
     /// The decrease of the quadratic model for the step: `Δᵀ(λΔ − b)`.
@@ -1027,7 +1152,8 @@ mod tests {
             },
             information: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         };
-        let (_, ji, jj) = linearize_edge(xi, xj, &e);
+        let trig = (xi.theta_rad.sin_cos(), e.measurement.theta_rad.sin_cos());
+        let (_, ji, jj) = linearize_edge(xi, xj, &e, trig.0, trig.1);
         let h = 1e-6;
         for k in 0..3 {
             let bump = |p: Pose2, s: f64| {
