@@ -892,6 +892,12 @@ impl Mapper {
             self.cluster.push(id);
             to_admit.push(id);
         } else {
+            // Each of a new cluster too: pairs along a look-alike agree with
+            // each other (plant seed 5 took a pair 3.3 m off along an aisle,
+            // 0.08 m into its drift).
+            if consistency::shift_chi2(&this, &poses, path_m, &lc) > lc.shift_chi2 {
+                return self.reject(id, ClosureRejection::Inconsistent);
+            }
             self.cluster.push(id);
             let pending: Vec<usize> = self
                 .cluster
