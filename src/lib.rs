@@ -11,6 +11,7 @@ pub mod bundle;
 pub mod cli;
 pub mod cmd;
 pub mod control;
+pub mod cores;
 pub mod diagnostic;
 pub mod exec;
 pub mod exit;

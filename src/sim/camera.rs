@@ -131,8 +131,6 @@ impl CameraModel {
 const NOISE_MIN_LEN: usize = 1 << 14;
 /// Columns painted column-major before they are copied out row-major.
 const STRIP: usize = 8;
-/// Threads a frame's columns are painted on, at most.
-const MAX_THREADS: usize = 4;
 /// Table entries are N(0, 1) × this, as i8.
 const NOISE_SCALE: f32 = 32.0;
 
@@ -748,7 +746,7 @@ impl Camera {
         // The columns in as many parts as there are cores, each painted on
         // its own thread into its own row-major block, a whole number of
         // strips wide.
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_THREADS));
+        let threads = crate::cores::threads();
         let part_w = w.div_ceil(threads).div_ceil(STRIP) * STRIP;
         let mut parts = std::mem::take(&mut self.parts);
         let n_parts = w.div_ceil(part_w.max(1));

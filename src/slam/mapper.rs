@@ -420,7 +420,7 @@ fn fuse_copies(points: &[ScanPoint], radius_m: f64) -> Vec<ScanPoint> {
     };
     // Halves on as many threads as there are cores: each point's mean is
     // its own, so the result is the same.
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let threads = crate::cores::threads();
     let share = points.len().div_ceil(threads).max(1);
     let Some(&blank) = points.first() else {
         return Vec::new();

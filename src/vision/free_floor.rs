@@ -289,7 +289,7 @@ fn median5(grey: &GrayImage) -> GrayImage {
     let mut out = vec![0u8; w * h];
     // Bands of rows on as many threads as there are cores (each row's
     // medians are its own, so the image is the same however it is split).
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let threads = crate::cores::threads();
     let band_rows = h.div_ceil(threads);
     let pad = &pad;
     let band = move |first_row: usize, out: &mut [u8]| {
