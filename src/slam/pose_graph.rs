@@ -293,13 +293,7 @@ impl PoseGraph {
         self.edges
             .iter()
             .filter(|e| self.usable(e))
-            .map(|e| {
-                let s = self.edge_chi2(e);
-                match kernel {
-                    Some(k) if on.applies(e) => k.eval(s).0,
-                    _ => s,
-                }
-            })
+            .map(|e| robust_cost(self.edge_chi2(e), e, kernel, on))
             .sum()
     }
 
@@ -526,6 +520,15 @@ fn exp(delta: Vector3<f64>) -> Pose2 {
     }
 }
 
+/// Edge `e`'s share of the cost, given its `eᵀΩe`: under `kernel` where
+/// `on` applies it to `e`.
+fn robust_cost(chi2: f64, e: &Edge, kernel: Option<RobustKernel>, on: RobustEdges) -> f64 {
+    match kernel {
+        Some(k) if on.applies(e) => k.eval(chi2).0,
+        _ => chi2,
+    }
+}
+
 /// `diag(R(θ), 1)`, from θ's sine and cosine: a step in a pose's frame
 /// expressed in the map frame.
 fn frame_rotation((s, c): (f64, f64)) -> Matrix3<f64> {
@@ -692,11 +695,7 @@ impl LinearSystem {
             .map(|(k, e)| {
                 let (xi, xj) = (graph.nodes[e.from].pose, graph.nodes[e.to].pose);
                 let err = edge_error_trig(xi, xj, e, trig_node[e.from], trig_z[k]);
-                let s = (err.transpose() * omega[k] * err)[0];
-                match kernel {
-                    Some(kernel) if on.applies(e) => kernel.eval(s).0,
-                    _ => s,
-                }
+                robust_cost((err.transpose() * omega[k] * err)[0], e, kernel, on)
             })
             .sum()
     }
