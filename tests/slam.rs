@@ -11,7 +11,7 @@ use rover::robot::{LaserScan, Pose2};
 use rover::slam::icp::{self, IcpMetric, IcpOptions, Target};
 use rover::slam::log::{self, SkipKind};
 use rover::slam::loop_closure::LoopClosureOptions;
-use rover::slam::mapper::{Mapper, MapperOptions};
+use rover::slam::mapper::{Mapper, MapperOptions, MatchPrior};
 use rover::slam::preprocess::{PreprocessOptions, preprocess};
 use rover::slam::se2::{compose, inverse, relative};
 use std::f64::consts::PI;
@@ -372,6 +372,52 @@ fn a_robust_kernel_and_a_fused_submap_cut_the_drift_of_scan_matching() {
         "kernel {robust} m >= least squares {plain} m"
     );
     assert!(both < 0.5 * plain, "both {both} m, least squares {plain} m");
+}
+
+/// MIT-CSAIL's odometry repeats one reading for 4 scans of a spin and then
+/// jumps by the whole turn. The scans follow the turn meanwhile (with the
+/// odometry's prediction in the match, as the log settings have it); the
+/// jump must then not be added on top. Here the reading stalls for 8 scans
+/// of 5°: counted twice, the prediction after it is 40° off, more than a
+/// match may correct, and the heading stays that far off.
+#[test]
+fn a_stalled_odometry_reading_is_not_counted_twice() {
+    let world = world();
+    let truth = lap();
+    let mut rng = StdRng::seed_from_u64(5);
+    let opts = MapperOptions {
+        preprocess: PreprocessOptions {
+            max_range_m: 9.9,
+            mount: Pose2::default(),
+            ..PreprocessOptions::default()
+        },
+        loop_closure: None,
+        match_prior: Some(MatchPrior::WHEEL_ODOMETRY),
+        ..MapperOptions::default()
+    };
+    let mut mapper = Mapper::new(opts);
+    // The first turn: the scans where the true heading changes.
+    let turning: Vec<usize> = (1..truth.len())
+        .filter(|&k| (truth[k].theta_rad - truth[k - 1].theta_rad).abs() > 1e-9)
+        .collect();
+    let stalled = turning[3]..turning[3] + 8;
+    assert!(stalled.clone().all(|k| turning.contains(&k)));
+    let mut worst_rad = 0.0f64;
+    for (k, &t) in truth.iter().enumerate() {
+        let odom = if stalled.contains(&k) {
+            truth[stalled.start - 1]
+        } else {
+            t
+        };
+        mapper.add_scan(Some(odom), &cast(&world, t, &mut rng));
+        let e = mapper.pose().theta_rad - t.theta_rad;
+        worst_rad = worst_rad.max(e.sin().atan2(e.cos()).abs());
+    }
+    assert!(
+        worst_rad < 2f64.to_radians(),
+        "heading off by {:.1}° at worst",
+        worst_rad.to_degrees()
+    );
 }
 
 // ---- The command.

@@ -13,7 +13,7 @@ use crate::robot::Pose2;
 use crate::slam::icp::IcpMetric;
 use crate::slam::log::{self, Log, LogFormat};
 use crate::slam::loop_closure::LoopClosureOptions;
-use crate::slam::mapper::{ClosureRejection, Mapper, MapperOptions, MotionPrior};
+use crate::slam::mapper::{ClosureRejection, Mapper, MapperOptions, MatchPrior, MotionPrior};
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -63,6 +63,15 @@ pub fn options_for(log: &Log, prior: MotionPrior) -> MapperOptions {
         opts.prior = MotionPrior::ConstantVelocity;
     } else {
         opts.prior = prior;
+    }
+    // The robots' own odometry in the CARMEN logs is a measurement: along
+    // a lone corridor wall, where the scan pins only the distance to it,
+    // the match keeps its step. Not for the URG log, whose odometry is
+    // dead-reckoned here from encoder ticks with BreezySLAM's nominal wheel
+    // size and axle: with it in the fit that map's long walls bend. Nor
+    // for a constant-velocity guess, which measures nothing.
+    if log.format == LogFormat::Carmen && opts.prior == MotionPrior::Odometry {
+        opts.match_prior = Some(MatchPrior::WHEEL_ODOMETRY);
     }
     opts
 }

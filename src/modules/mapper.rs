@@ -28,7 +28,7 @@ const EXPLORE_SUBMAP_NEARBY_M: f64 = 2.0;
 const EXPLORE_SUBMAP_FUSE_M: f64 = 0.1;
 const EXPLORE_MAX_CORRECTION_M: f64 = 0.25;
 const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
-/// The odometry prediction inside each scan match ([`MatchPrior`]): a
+/// The odometry prediction inside each scan match ([`MatchPrior::WHEEL_ODOMETRY`]): a
 /// pair's distance to its wall is trusted to 3 cm, the prediction to 1 cm
 /// and 0.01 rad a scan (0.1 s; slip is 2 % of ≤ 5.5 cm a scan, slack a few
 /// mm at a reversal). Over seeds 1-5 of the seed room (tuned there; 5 mm
@@ -48,9 +48,7 @@ const EXPLORE_MAX_CORRECTION_RAD: f64 = 0.2;
 /// the submap's size and keyframe angle did not change the drift (a replay
 /// of the recorded run with each). Measured with the survey in both worlds,
 /// seeds 1-8 (`scripts/map_room_table.sh`): ARCHITECTURE.md, `map room`.
-const EXPLORE_PAIR_SIGMA_M: f64 = 0.03;
-const EXPLORE_PREDICTION_SIGMA_M: f64 = 0.01;
-const EXPLORE_PREDICTION_SIGMA_RAD: f64 = 0.01;
+const EXPLORE_PAIR_SIGMA_M: f64 = MatchPrior::WHEEL_ODOMETRY.point_sigma_m;
 /// After a loop closure the live map is recast from every scan at most
 /// once in this many scans (10 a second); in between, new scans go into
 /// the map as it stood. Exploring needs the map near the robot; when each
@@ -137,11 +135,7 @@ pub fn explore_options(start: &MapperStart) -> MapperOptions {
         // slid along it by up to half a metre a scan: the robot "stood
         // still" at full speed. With the odometry's prediction in the
         // fit, that direction keeps the odometry.
-        match_prior: Some(MatchPrior {
-            point_sigma_m: EXPLORE_PAIR_SIGMA_M,
-            sigma_m: EXPLORE_PREDICTION_SIGMA_M,
-            sigma_rad: EXPLORE_PREDICTION_SIGMA_RAD,
-        }),
+        match_prior: Some(MatchPrior::WHEEL_ODOMETRY),
         keyframe_angle_rad: EXPLORE_KEYFRAME_ANGLE_RAD,
         submap_keyframes: EXPLORE_SUBMAP_KEYFRAMES,
         submap_nearby_m: EXPLORE_SUBMAP_NEARBY_M,

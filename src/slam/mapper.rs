@@ -142,6 +142,20 @@ pub struct MatchPrior {
     pub sigma_rad: f64,
 }
 
+impl MatchPrior {
+    /// Wheel odometry as `map room` trusts it (see `modules::mapper`'s
+    /// `EXPLORE_PAIR_SIGMA_M`): a pair to 3 cm, the prediction to 1 cm and
+    /// 0.01 rad a scan. On the CARMEN logs too (not tuned there): Intel
+    /// 0.1141 m → 0.1007 m on its scorable relations, MIT-CSAIL's central
+    /// loop still closed (815 m² free floor); 2-5 cm, 0.005-0.05 rad gave
+    /// 0.100-0.105 m and kept the loop closed.
+    pub const WHEEL_ODOMETRY: MatchPrior = MatchPrior {
+        point_sigma_m: 0.03,
+        sigma_m: 0.01,
+        sigma_rad: 0.01,
+    };
+}
+
 /// What happened to one scan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ScanReport {
@@ -455,6 +469,9 @@ pub struct Mapper {
     scans: Vec<ScanRecord>,
     last_pose: Pose2,
     last_odom: Option<Pose2>,
+    /// The motion since the scan whose odometry reading is still the
+    /// latest, while readings repeat ([`Mapper::add_scan`]'s step 2).
+    stale_motion: Option<Pose2>,
     velocity: Pose2,
     path_m: f64,
     since_closure: usize,
@@ -489,6 +506,7 @@ impl Mapper {
             scans: Vec::new(),
             last_pose: Pose2::default(),
             last_odom: None,
+            stale_motion: None,
             velocity: Pose2::default(),
             path_m: 0.0,
             since_closure: usize::MAX,
@@ -513,10 +531,17 @@ impl Mapper {
         let pre = preprocess(scan, &self.opts.preprocess);
 
         // Step 2: predict.
-        let delta = match (self.opts.prior, odom, self.last_odom) {
-            (MotionPrior::Odometry, Some(now), Some(before)) => relative(before, now),
-            (MotionPrior::ConstantVelocity, _, _) => self.velocity,
-            _ => Pose2::default(),
+        // A reading that repeats the last one bit for bit may be stale:
+        // MIT-CSAIL's odometry stands still for 4 scans of a spin and then
+        // jumps by the whole 85°. The jump is then composed on the pose of
+        // the scan that last had a new reading, not on the latest one, so
+        // a spin the scans already followed is not counted twice.
+        let (delta, stale) = match (self.opts.prior, odom, self.last_odom) {
+            (MotionPrior::Odometry, Some(now), Some(before)) => {
+                (relative(before, now), now == before)
+            }
+            (MotionPrior::ConstantVelocity, _, _) => (self.velocity, false),
+            _ => (Pose2::default(), false),
         };
         if odom.is_some() {
             self.last_odom = odom;
@@ -532,7 +557,10 @@ impl Mapper {
             self.record(start, &pre.all, &pre.free);
             return report;
         }
-        let predicted = compose(self.last_pose, delta);
+        let predicted = match self.stale_motion {
+            Some(m) if !stale => compose(compose(self.last_pose, inverse(m)), delta),
+            _ => compose(self.last_pose, delta),
+        };
 
         // Step 3: match against the submap.
         let pose = if pre.features.len() < self.opts.icp.min_pairs {
@@ -553,6 +581,10 @@ impl Mapper {
             }
         };
         self.velocity = relative(self.last_pose, pose);
+        self.stale_motion = stale.then(|| match self.stale_motion {
+            Some(m) => compose(m, self.velocity),
+            None => self.velocity,
+        });
         self.path_m += self.velocity.x_m.hypot(self.velocity.y_m);
         self.last_pose = pose;
 
