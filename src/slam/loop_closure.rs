@@ -162,10 +162,10 @@ impl LoopClosureOptions {
             // 3.5 cm left MIT-CSAIL's central loop open).
             min_cluster_size: 2,
             drift_sigma_m_per_m: 0.03,
-            // No shift test: it rejected right closures in the Intel lab
-            // (0.1141 m to 0.1228 m at 13.82, 0.1255 m at 9.21; MIT-CSAIL
-            // kept its 43).
-            shift_chi2: f64::INFINITY,
+            // The shift test stays on (the default 13.82). It had rejected
+            // right closures in the Intel lab (0.1141 m to 0.1228 m) while
+            // the logs' odometry stayed out of the match; with it in, both
+            // logs come out the same with and without the test.
             ..LoopClosureOptions::default()
         }
     }
