@@ -147,8 +147,9 @@ impl MatchPrior {
     /// `EXPLORE_PAIR_SIGMA_M`): a pair to 3 cm, the prediction to 1 cm and
     /// 0.01 rad a scan. On the CARMEN logs too (not tuned there): Intel
     /// 0.1141 m → 0.1007 m on its scorable relations, MIT-CSAIL's central
-    /// loop still closed (815 m² free floor); 2-5 cm, 0.005-0.05 rad gave
-    /// 0.100-0.105 m and kept the loop closed.
+    /// loop still closed (815 m² free floor); a prediction σ of 5 mm to
+    /// 5 cm (0.005-0.05 rad), or pairs at 5 cm, gave 0.100-0.105 m and kept
+    /// the loop closed.
     pub const WHEEL_ODOMETRY: MatchPrior = MatchPrior {
         point_sigma_m: 0.03,
         sigma_m: 0.01,
