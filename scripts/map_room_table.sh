@@ -19,8 +19,8 @@ cp missions/survey.mis "$work/missions/"
 cd "$work"
 seeds=("$@")
 [ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)
-printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s %7s\n' \
-  seed world finished "map s" "dist m" bumps "pose err" "agree %" "seen %" "x real"
+printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s\n' \
+  seed world finished "map s" "dist m" bumps "pose err" "map err" "agree %" "seen %" "x real"
 for world in $worlds; do
   name=$(basename "$world" .world.yaml)
   for seed in "${seeds[@]}"; do
@@ -31,11 +31,13 @@ for world in $worlds; do
     perr=$(sed -nE 's/.*max pose error ([0-9.]+) m.*/\1/p' <<<"$out" | head -1)
     maps=$(sed -nE 's/.*map room: .* scans in ([0-9.]+) s.*/\1/p' <<<"$out" | head -1)
     dist=$(sed -nE 's/.*map room: .* s over ([0-9.]+) m,.*/\1/p' <<<"$out" | head -1)
-    agree=$(sed -nE 's/.*: ([0-9.]+) % of cells agree.*/\1/p' <<<"$out" | head -1)
+    # The saved map's poses after the last optimisation; absent on main.
+    merr=$(sed -nE "s/.*the map's poses at most ([0-9.]+) m off.*/\1/p" <<<"$out" | head -1)
+    agree=$(sed -nE 's/.* ([0-9.]+) % of cells agree.*/\1/p' <<<"$out" | head -1)
     # Of the cells a lidar can see (no wall interiors); absent on main.
     seen=$(sed -nE 's/.*\(([0-9.]+) % of those a lidar can see\).*/\1/p' <<<"$out" | head -1)
-    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %7s %7s\n' "$seed" "$name" \
-      "${verdict:-?}" "${maps:--}" "${dist:--}" "${bumps:--}" "${perr:--}" \
+    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s\n' "$seed" "$name" \
+      "${verdict:-?}" "${maps:--}" "${dist:--}" "${bumps:--}" "${perr:--}" "${merr:--}" \
       "${agree:--}" "${seen:--}" "${xrt:--}"
   done
 done

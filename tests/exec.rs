@@ -409,6 +409,12 @@ fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
         room["loop_closures"]
     );
     assert!(agree > 0.75 && iou > 0.85, "{a}");
+    // Every scan's final pose, scored against the truth it was taken at.
+    let map_err_m = room["map_pose_error_m"]
+        .as_f64()
+        .expect("scored in the simulator");
+    println!("the map's poses: at most {map_err_m:.3} m off");
+    assert!((0.0..0.3).contains(&map_err_m), "{room}");
     // The saved bundle loads as a map, and `goto start` ran on it.
     let built = rover::map::Map::load(&dir.join("maps/built.yaml")).expect("the map was saved");
     assert!(built.grid.width_m() > 4.0 && built.grid.height_m() > 3.0);

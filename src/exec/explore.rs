@@ -71,6 +71,12 @@ pub struct MappedRoom {
     pub distance_m: f64,
     /// Against the simulator's true layout; absent on hardware.
     pub agreement: Option<crate::map::compare::Agreement>,
+    /// The saved map's poses (every scan's, after the last optimisation)
+    /// against the simulator's truth: the largest distance, metres. The
+    /// run's max pose error is the live estimate's, before closures mend
+    /// it. Absent on hardware.
+    #[serde(default)]
+    pub map_pose_error_m: Option<f64>,
 }
 
 pub struct MapRoom {
@@ -84,6 +90,8 @@ pub struct MapRoom {
     last_set: Pose2,
     /// The robot's true pose when exploration began (simulator only).
     truth_origin: Option<Pose2>,
+    /// The true pose as each scan went to SLAM (the simulator only).
+    scan_truth: Vec<Option<Pose2>>,
     /// The mapper's map, as of the last goal choice or replan.
     map: Option<OccupancyGrid>,
     excluded: Vec<(f64, f64)>,
@@ -139,6 +147,7 @@ impl MapRoom {
             raw_odom: Pose2::default(),
             last_set: Pose2::default(),
             truth_origin: None,
+            scan_truth: Vec::new(),
             map: None,
             excluded: Vec::new(),
             tried: Vec::new(),
@@ -174,6 +183,7 @@ impl MapRoom {
         self.distance_m += moved.x_m.hypot(moved.y_m);
         self.raw_odom = compose(self.raw_odom, moved);
         let pose = mapper.add_scan(self.raw_odom, &scan);
+        self.scan_truth.push(ctx.true_pose());
         ctx.nav.set_pose(pose);
         self.last_set = ctx.pose();
     }
@@ -479,6 +489,18 @@ impl MapRoom {
             return self.fail(ctx, "map room: SLAM was not running".into());
         };
         let built = mapper.finish();
+        // Each scan's final pose against the truth as it was taken; only
+        // when every scan has both (the simulator).
+        let map_pose_error_m = (built.trajectory.len() == self.scan_truth.len())
+            .then(|| {
+                built
+                    .trajectory
+                    .iter()
+                    .zip(&self.scan_truth)
+                    .map(|(e, t)| t.map(|t| (e.x_m - t.x_m).hypot(e.y_m - t.y_m)))
+                    .try_fold(0.0f64, |worst, d| d.map(|d| worst.max(d)))
+            })
+            .flatten();
         let grid = built.grid;
         ctx.nav.set_pose(built.pose);
         ctx.nav.mapping = false;
@@ -524,10 +546,14 @@ impl MapRoom {
             exploration_s: t - self.started_s,
             distance_m: self.distance_m,
             agreement,
+            map_pose_error_m,
         };
+        let poses = map_pose_error_m.map_or(String::new(), |e| {
+            format!("the map's poses at most {e:.3} m off, ")
+        });
         let scored = agreement.map_or(String::new(), |a| {
             format!(
-                "; against the true layout: {:.1} % of cells agree ({:.1} % of those a lidar can see), free-space IoU {:.3}, {:.1} % of walls found",
+                "; against the truth: {poses}{:.1} % of cells agree ({:.1} % of those a lidar can see), free-space IoU {:.3}, {:.1} % of walls found",
                 100.0 * a.agreement,
                 100.0 * a.visible_agreement,
                 a.free_iou,
@@ -585,6 +611,7 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
         self.raw_odom = Pose2::default();
         self.last_set = Pose2::default();
         self.truth_origin = ctx.link.robot.true_pose();
+        self.scan_truth.clear();
         self.mapper = Some(ctx.nav.modules.mapper(MapperStart {
             max_width_m: self.max_width_m,
             max_height_m: self.max_height_m,

@@ -88,6 +88,8 @@ pub struct BuiltMap {
     pub scans: usize,
     pub keyframes: usize,
     pub loop_closures: usize,
+    /// Every scan's pose after the last optimisation, in the order added.
+    pub trajectory: Vec<Pose2>,
 }
 
 pub trait Mapper {
@@ -211,6 +213,7 @@ impl Mapper for IcpGraph {
             scans: self.mapper.stats.scans,
             keyframes: self.mapper.keyframes(),
             loop_closures: self.mapper.stats.closures.len(),
+            trajectory: self.mapper.trajectory(),
         }
     }
 }
