@@ -61,6 +61,11 @@ struct Stream {
     remaining: Option<u32>,
     /// Scans to skip before the next one is sent.
     skip_left: u32,
+    /// When the command came (the host's clock, ms): a stream sends scans
+    /// taken after it, as the sensor sends the scans that follow the
+    /// command. Sent in the same write as the command's reply, the first
+    /// scan was lost by a client that reads one reply a `recv` (hokuyolx).
+    since_ms: u32,
 }
 
 /// The sensor. See the module doc.
@@ -174,6 +179,10 @@ impl UrgEmulator {
         let Some(stream) = self.stream.as_mut() else {
             return;
         };
+        // Taken at or before the command (wrapping clock).
+        if (now_ms.wrapping_sub(stream.since_ms) as i32) <= 0 {
+            return;
+        }
         if stream.skip_left > 0 {
             stream.skip_left -= 1;
             return;
@@ -273,7 +282,7 @@ impl UrgEmulator {
                 out.push(LF);
             }
             b"GD" | b"GS" => self.single_scan(body, line, out),
-            b"MD" | b"MS" => self.start_stream(body, line, string, out),
+            b"MD" | b"MS" => self.start_stream(body, line, string, now_ms, out),
             _ => reply_status(out, line, *b"0E"),
         }
     }
@@ -325,7 +334,14 @@ impl UrgEmulator {
         out.push(LF);
     }
 
-    fn start_stream(&mut self, body: &[u8], line: &[u8], string: &[u8], out: &mut Vec<u8>) {
+    fn start_stream(
+        &mut self,
+        body: &[u8],
+        line: &[u8],
+        string: &[u8],
+        now_ms: u32,
+        out: &mut Vec<u8>,
+    ) {
         let request = match ScanRequest::parse(body) {
             Ok(r) => r,
             Err(status) => return reply_status(out, line, status),
@@ -348,6 +364,7 @@ impl UrgEmulator {
             echo_head: body[..13].to_vec(),
             echo_tail,
             skip_left: 0,
+            since_ms: now_ms,
             request,
         });
     }
@@ -524,14 +541,33 @@ mod tests {
                 echoes.push((t, r.echo_str()));
             }
         }
+        // The scan taken with the command (t = 0) is not sent.
         let want = [
-            (0, "MD0044072501102;hi"),
-            (2, "MD0044072501101;hi"),
-            (4, "MD0044072501100;hi"),
+            (1, "MD0044072501102;hi"),
+            (3, "MD0044072501101;hi"),
+            (5, "MD0044072501100;hi"),
         ];
         let want: Vec<_> = want.iter().map(|&(t, e)| (t, e.to_string())).collect();
         assert_eq!(echoes, want);
         assert!(!emu.streaming() && !emu.laser_on());
+    }
+
+    /// The command's reply and a scan taken in the same moment used to go
+    /// out in one write; hokuyolx then lost the first scan.
+    #[test]
+    fn a_stream_starts_with_the_scan_after_its_command() {
+        let mut emu = UrgEmulator::default();
+        let mut out = Vec::new();
+        emu.feed(b"MD0044072501101\n", 500, &mut out);
+        emu.on_scan(&scene(), 500, &mut out);
+        assert_eq!(out, b"MD0044072501101\n00P\n\n");
+        let mut out = Vec::new();
+        emu.on_scan(&scene(), 600, &mut out);
+        let r = parse_response(&out).unwrap();
+        assert_eq!(
+            (&r.status, r.echo_str()),
+            (b"99", "MD0044072501100".to_string())
+        );
     }
 
     #[test]
