@@ -758,16 +758,7 @@ impl Camera {
                 scene, &light, &rows, &visible, cols, &windows, want_ids, part,
             );
         };
-        std::thread::scope(|s| {
-            let mut iter = parts.iter_mut().enumerate();
-            let first = iter.next();
-            for p in iter {
-                s.spawn(move || job(p));
-            }
-            if let Some(p) = first {
-                job(p);
-            }
-        });
+        crate::cores::each_on_a_thread(parts.iter_mut().enumerate(), job);
         let mut rgb = vec![0u8; w * h * 3];
         let mut depth = vec![0f32; w * h];
         let mut ids = if want_ids {

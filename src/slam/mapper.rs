@@ -441,16 +441,10 @@ fn fuse_copies(points: &[ScanPoint], radius_m: f64) -> Vec<ScanPoint> {
         return Vec::new();
     };
     let mut out = vec![blank; points.len()];
-    std::thread::scope(|s| {
-        let mut parts = out.chunks_mut(share).zip(points.chunks(share));
-        let first = parts.next();
-        for (dst, src) in parts {
-            s.spawn(move || dst.iter_mut().zip(src).for_each(|(d, p)| *d = fuse(p)));
-        }
-        if let Some((dst, src)) = first {
-            dst.iter_mut().zip(src).for_each(|(d, p)| *d = fuse(p));
-        }
-    });
+    crate::cores::each_on_a_thread(
+        out.chunks_mut(share).zip(points.chunks(share)),
+        |(dst, src)| dst.iter_mut().zip(src).for_each(|(d, p)| *d = fuse(p)),
+    );
     out
 }
 

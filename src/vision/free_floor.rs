@@ -317,15 +317,8 @@ fn median5(grey: &GrayImage) -> GrayImage {
             out_row.copy_from_slice(&p[12 * w..13 * w]);
         }
     };
-    std::thread::scope(|s| {
-        let mut bands = out.chunks_mut(band_rows * w).enumerate();
-        let first = bands.next();
-        for (i, chunk) in bands {
-            s.spawn(move || band(i * band_rows, chunk));
-        }
-        if let Some((_, chunk)) = first {
-            band(0, chunk);
-        }
+    crate::cores::each_on_a_thread(out.chunks_mut(band_rows * w).enumerate(), |(i, chunk)| {
+        band(i * band_rows, chunk)
     });
     GrayImage::from_raw(grey.width(), grey.height(), out).unwrap_or_default()
 }
