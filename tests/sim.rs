@@ -274,6 +274,60 @@ fn a_low_box_is_invisible_to_the_lidar_but_the_bumper_stops_the_robot() {
 }
 
 #[test]
+fn the_scan_plane_truth_holds_the_boxes_the_lidar_sees_and_not_the_low_ones() {
+    let mut world = world_at(1.0, 2.0, 0.0);
+    world.obstacles.push(low_box(3.0));
+    world.obstacles.push(BoxObstacle {
+        name: "cart".into(),
+        x_m: 5.0,
+        y_m: 2.0,
+        width_m: 0.5,
+        depth_m: 0.8,
+        height_m: 0.9,
+        yaw_deg: 0.0,
+        z_m: 0.0,
+        color_rgb: None,
+    });
+    // An open door is not there; a door shut from the start is.
+    world.doors.push(Door {
+        name: "open".into(),
+        x_m: 6.5,
+        y_m: 2.0,
+        width_m: 0.05,
+        depth_m: 1.0,
+        open: true,
+        closes_at_s: None,
+    });
+    world.doors.push(Door {
+        name: "shut".into(),
+        x_m: 7.0,
+        y_m: 2.0,
+        width_m: 0.1,
+        depth_m: 1.0,
+        open: false,
+        closes_at_s: None,
+    });
+    let grid = room(8.0, 4.0);
+    let truth = sim(&world, &grid, false).scan_plane_truth(&grid);
+    let at = |x: f64, y: f64| {
+        let (cx, cy) = truth.world_to_cell(x, y).unwrap();
+        truth.is_occupied(cx, cy)
+    };
+    assert!(at(5.0, 2.0) && at(5.2, 2.35), "the cart");
+    assert!(!at(5.3, 2.0) && !at(5.0, 2.45), "beside the cart");
+    assert!(!at(3.0, 2.0), "the cable tray is under the scan plane");
+    assert!(!at(6.5, 2.0), "the open door");
+    assert!(at(7.0, 2.0), "the shut door");
+    assert!(at(0.02, 2.0), "the layout's wall");
+    let added = (0..truth.height)
+        .flat_map(|y| (0..truth.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| truth.is_occupied(x, y) != grid.is_occupied(x, y))
+        .count();
+    // 10 x 16 cells of cart and 2 x 20 of door.
+    assert_eq!(added, 10 * 16 + 2 * 20);
+}
+
+#[test]
 fn driving_into_a_wall_for_10_s_leaves_the_robot_outside_it() {
     let mut grid = room(6.0, 4.0);
     block(&mut grid, 3.0, 3.05, 0.0, 4.0);

@@ -605,7 +605,8 @@ pub(super) fn simulator_for(
     if let Some(places) = places {
         sim.set_ble_directory(crate::ble::Directory::from_places(places));
     }
-    Ok((sim, layout.grid))
+    let truth = sim.scan_plane_truth(&layout.grid);
+    Ok((sim, truth))
 }
 
 /// One screen: outcome, figures, each step's status, readings, where the files are.

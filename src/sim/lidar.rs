@@ -92,6 +92,11 @@ impl Lidar {
         }
     }
 
+    /// The scan plane's height above the floor.
+    pub fn height_m(&self) -> f64 {
+        self.height_m
+    }
+
     /// At every physics step: capture a scan if one falls due.
     pub fn tick(&mut self, now_s: f64, pose: Pose2) {
         if self.schedule.due(now_s) {

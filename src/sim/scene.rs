@@ -28,7 +28,7 @@
 use super::error::SimError;
 use super::layout::{Layout, WallHit};
 use super::solid_box::{BoxCrossing, BoxKind, BoxStyle, SolidBox};
-use crate::map::Map;
+use crate::map::{Map, OCCUPIED, OccupancyGrid};
 use crate::world::World;
 
 /// How the world's things are built and coloured where the world file
@@ -272,6 +272,28 @@ impl Scene {
                 out.push(i);
             }
         }
+    }
+
+    /// `layout` (the true layout's grid) with every cell whose centre lies
+    /// in a box the scan plane at `height_m` meets at `at_s` marked
+    /// occupied: what a lidar map of the world should show.
+    pub fn scan_plane(&self, layout: &OccupancyGrid, height_m: f64, at_s: f64) -> OccupancyGrid {
+        let mut grid = layout.clone();
+        for b in &self.boxes {
+            if !(b.bottom_m <= height_m && height_m <= b.top_m && self.present(b, at_s)) {
+                continue;
+            }
+            // Once a run, so every cell: a rotated origin needs no care.
+            for cy in 0..grid.height {
+                for cx in 0..grid.width {
+                    let (x, y) = grid.cell_to_world(cx, cy);
+                    if b.contains(x, y) {
+                        grid.set(cx, cy, OCCUPIED);
+                    }
+                }
+            }
+        }
+        grid
     }
 
     /// Distance to the nearest solid cell or box of `boxes` (from

@@ -159,6 +159,17 @@ impl Sim {
         self.radio.set_directory(directory);
     }
 
+    /// What a lidar map of this world should show now: `layout` (the true
+    /// layout's grid) plus the boxes the scan plane meets (the pallet, the
+    /// chair, a closed door), the truth `map room` is scored against.
+    pub fn scan_plane_truth(
+        &self,
+        layout: &crate::map::OccupancyGrid,
+    ) -> crate::map::OccupancyGrid {
+        let now_s = self.start_time_s + self.steps as f64 * self.step_s;
+        self.scene.scan_plane(layout, self.lidar.height_m(), now_s)
+    }
+
     /// A still frame from `pose` as camera frame `index` would look, with
     /// what each pixel shows ([`LabelledFrame`]); `None` without a camera.
     /// The simulation itself does not move.

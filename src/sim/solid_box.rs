@@ -232,6 +232,12 @@ impl SolidBox {
         (self.centre_x_m + gx, self.centre_y_m + gy)
     }
 
+    /// `(x, y)` lies inside the box's plan.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let (lx, ly) = self.local(x, y);
+        lx.abs() <= self.half_x_m && ly.abs() <= self.half_y_m
+    }
+
     /// The box's plan overlaps the circle (touching counts).
     pub fn overlaps_circle(&self, x: f64, y: f64, radius_m: f64) -> bool {
         let (px, py) = self.nearest_point(x, y);
