@@ -11,7 +11,7 @@ use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
 use crate::slam::icp::IcpOptions;
 use crate::slam::mapper::{CastChunks, Mapper as IcpGraphMapper, MapperOptions, MatchPrior};
-use crate::slam::occupancy::LogOddsGrid;
+use crate::slam::occupancy::{LogOddsGrid, OccupancyOptions};
 use crate::slam::preprocess::PreprocessOptions;
 
 /// Keyframe and submap settings while exploring. Not in the seed.
@@ -160,6 +160,11 @@ pub fn explore_options(start: &MapperStart) -> MapperOptions {
             max_range_m: EXPLORE_MAX_RANGE_M,
             ..PreprocessOptions::default()
         },
+        // The saved map without the clamped model's thick walls: with the
+        // lattice-aligned cells, seen cells agreeing with the truth went
+        // from 94.4 % to 95.8 % (plant) and 96.0 % to 97.0 % (seed room),
+        // mean over seeds 1–13 (ARCHITECTURE.md, "Map agreement").
+        final_occupancy: OccupancyOptions::counting(),
         ..defaults
     }
 }

@@ -91,7 +91,10 @@ pub struct MapperOptions {
     /// loop edges only (the back end's say over closures: DCS switches off
     /// one the rest of the graph contradicts). `None`: `optimize` alone.
     pub switch_kernel: Option<RobustKernel>,
+    /// The map built as scans come (`map room` explores on it).
     pub occupancy: OccupancyOptions,
+    /// The finished map ([`Mapper::build_map`]).
+    pub final_occupancy: OccupancyOptions,
 }
 
 impl Default for MapperOptions {
@@ -127,6 +130,11 @@ impl Default for MapperOptions {
             // optimum, a closure that agrees keeps its χ² under 1 (weight 1).
             switch_kernel: Some(RobustKernel::Dcs { phi: 1.0 }),
             occupancy: OccupancyOptions::default(),
+            // `map room` finishes with the counting model; `rover slam`'s
+            // maps keep this one, which MIT-CSAIL's free-floor check (loop
+            // closed under 930 m²) was measured on: counted, the closed
+            // loop's map has 922 m², too near it to tell.
+            final_occupancy: OccupancyOptions::default(),
         }
     }
 }
@@ -1280,11 +1288,12 @@ impl Mapper {
         (lo, hi)
     }
 
-    /// Ray-casts every scan at its trajectory pose into a log-odds grid.
+    /// Ray-casts every scan at its trajectory pose into a log-odds grid
+    /// with the finished map's model ([`MapperOptions::final_occupancy`]).
     pub fn build_map(&self) -> OccupancyGrid {
         let poses = self.trajectory();
         let (lo, hi) = self.extent(self.scans.iter().zip(&poses));
-        let mut grid = LogOddsGrid::covering(lo, hi, &self.opts.occupancy);
+        let mut grid = LogOddsGrid::covering(lo, hi, &self.opts.final_occupancy);
         self.cast_scans(&mut grid, self.scans.iter().zip(poses));
         grid.to_grid()
     }

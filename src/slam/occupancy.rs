@@ -44,6 +44,28 @@ impl Default for OccupancyOptions {
     }
 }
 
+impl OccupancyOptions {
+    /// For a finished map: the counting model, a cell's share of the beams
+    /// reaching it that end in it (GMapping's final map counts hits over
+    /// visits per cell the same way), in log-odds form. Unclamped, the sum
+    /// weighs every beam alike however old: a cell is occupied once
+    /// `0.85 h − 1.2 m > 0.62`, i.e. (for many beams) when more than 59 %
+    /// of the beams that reach it end in it, and free after two passes
+    /// without a hit. The clamped default lets a live map re-learn a changed
+    /// world, but its hit outweighs two misses, so the cell in front of a
+    /// wall, where about half the beams end on noisy ranges, came out
+    /// occupied: walls a cell thick on the free side. (0.5 or 0.59 made no
+    /// difference larger than a run's own spread in `map room`.)
+    pub fn counting() -> OccupancyOptions {
+        OccupancyOptions {
+            miss_log_odds: -1.2,
+            min_log_odds: f32::NEG_INFINITY,
+            max_log_odds: f32::INFINITY,
+            ..OccupancyOptions::default()
+        }
+    }
+}
+
 /// A log-odds grid, row 0 at the bottom like [`OccupancyGrid`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogOddsGrid {
@@ -72,21 +94,42 @@ impl LogOddsGrid {
         );
         let limit = opts.max_side_cells.max(1) as f64;
         let resolution_m = opts.resolution_m.max(sx / limit).max(sy / limit).max(1e-3);
-        let width = ((sx / resolution_m).ceil() as usize).clamp(1, opts.max_side_cells.max(1));
-        let height = ((sy / resolution_m).ceil() as usize).clamp(1, opts.max_side_cells.max(1));
+        // Cells lie on the map frame's lattice (edges at whole multiples of
+        // the resolution from its origin), however far the scans reach: the
+        // live map and the final one, cast over different extents, share
+        // their cells.
         let origin = |a: f64| {
-            if a.is_finite() {
-                a - opts.margin_m
+            if !a.is_finite() {
+                return 0.0;
+            }
+            let edge_m = a - opts.margin_m;
+            let cells = edge_m / resolution_m;
+            // Already on it (-11 m at 5 cm is -220.00000000000003 cells):
+            // kept as it is, not floored a cell further.
+            if (cells - cells.round()).abs() < 1e-6 {
+                edge_m
             } else {
-                0.0
+                cells.floor() * resolution_m
             }
         };
+        let (origin_x_m, origin_y_m) = (origin(min[0]), origin(min[1]));
+        // Snapping moved the origin down by up to a cell: cover that too.
+        let cells = |span_m: f64, a: f64, origin_m: f64| {
+            let slack_m = if a.is_finite() {
+                a - opts.margin_m - origin_m
+            } else {
+                0.0
+            };
+            (((span_m + slack_m) / resolution_m).ceil() as usize)
+                .clamp(1, opts.max_side_cells.max(1))
+        };
+        let (width, height) = (cells(sx, min[0], origin_x_m), cells(sy, min[1], origin_y_m));
         LogOddsGrid {
             width,
             height,
             resolution_m,
-            origin_x_m: origin(min[0]),
-            origin_y_m: origin(min[1]),
+            origin_x_m,
+            origin_y_m,
             log_odds: vec![0.0; width * height],
             opts: *opts,
         }
@@ -396,6 +439,61 @@ mod tests {
             let (fx, fy) = grid.world_to_cell(x_m + 0.01, 0.6).expect("on the grid");
             assert_eq!(grid.get(fx, fy), Some(FREE), "x {x_m}");
         }
+    }
+
+    #[test]
+    fn cells_lie_on_the_frame_lattice_however_far_the_scans_reach() {
+        let opts = OccupancyOptions::default();
+        for (min, max) in [([0.013, -0.37], [2.2, 1.04]), ([-3.0, 0.5], [0.0, 0.51])] {
+            let g = LogOddsGrid::covering(min, max, &opts);
+            for o in [g.origin_x_m, g.origin_y_m] {
+                let cells = o / g.resolution_m;
+                assert!((cells - cells.round()).abs() < 1e-9, "origin {o}");
+            }
+            let origin = [g.origin_x_m, g.origin_y_m];
+            let top = [
+                g.origin_x_m + g.width as f64 * g.resolution_m,
+                g.origin_y_m + g.height as f64 * g.resolution_m,
+            ];
+            for i in 0..2 {
+                assert!(
+                    origin[i] <= min[i] - opts.margin_m + 1e-9,
+                    "{origin:?} {min:?}"
+                );
+                assert!(top[i] >= max[i] + opts.margin_m - 1e-9, "{top:?} {max:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_counting_model_keeps_noisy_ends_off_the_cell_before_the_wall() {
+        // A wall face at x = 1.0 m, on a cell edge; ranges noisy by ±4 cm, so
+        // about half the beams end in the free cell before it.
+        let cast = |opts: &OccupancyOptions| {
+            let mut g = LogOddsGrid::covering([0.0, 0.0], [2.0, 1.0], opts);
+            let mut rng = 12345u64;
+            for _ in 0..200 {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let noise_m = ((rng >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.08;
+                g.insert_ray([0.02, 0.52], [1.0 + noise_m, 0.52], true);
+            }
+            let grid = g.to_grid();
+            let at = |x: f64| {
+                let (cx, cy) = grid.world_to_cell(x, 0.52).unwrap();
+                grid.get(cx, cy)
+            };
+            (at(0.975), at(1.025), at(0.5))
+        };
+        let (before, face, open) = cast(&OccupancyOptions::counting());
+        assert_eq!(
+            (before, face, open),
+            (Some(FREE), Some(OCCUPIED), Some(FREE))
+        );
+        // The live map's clamped model draws the wall a cell thick.
+        let (before, face, _) = cast(&OccupancyOptions::default());
+        assert_eq!((before, face), (Some(OCCUPIED), Some(OCCUPIED)));
     }
 
     #[test]
