@@ -26,6 +26,11 @@ lidar:
   min_range_m: 0.02
   max_range_m: 4.095
   reliable_range_m: 3.5
+  # Readings past reliable_range_m up to match_range_m are matched, not
+  # mapped, at this weight while mapping. 0, the seed's rule: its URG read
+  # short there. 0.25 for a lidar that is accurate to match_range_m.
+  match_range_m: 4.0
+  beyond_reliable_weight: 0
   range_noise_fraction: 0.01
   scan_rate_hz: 10
   mount_forward_m: 0.15

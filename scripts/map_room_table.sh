@@ -3,7 +3,9 @@
 # each seed, as `rover exec --sim` runs it. The binary is $ROVER (default
 # this checkout's release build), so main's can run beside it:
 #   ROVER=/work/main/target/release/rover scripts/map_room_table.sh 1 2 3
-# Worlds: $WORLDS (default the plant and the seed room).
+# Worlds: $WORLDS (default the plant and the seed room). $PROFILE: a robot
+# profile file the survey runs with (as robots/nexus-2wd.yaml; default the
+# built-in one), e.g. one with `lidar: { beyond_reliable_weight: 0.25 }`.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 rover="$(realpath "${ROVER:-target/release/rover}")"
@@ -16,6 +18,10 @@ trap 'rm -rf "$work"' EXIT
 mkdir -p "$work/missions"
 cp -r maps "$work/maps"
 cp missions/survey.mis "$work/missions/"
+if [ -n "${PROFILE:-}" ]; then
+  mkdir -p "$work/robots"
+  cp "$PROFILE" "$work/robots/nexus-2wd.yaml"
+fi
 cd "$work"
 seeds=("$@")
 [ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)

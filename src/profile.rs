@@ -116,6 +116,16 @@ pub struct LidarProfile {
     pub max_range_m: f64,
     /// Readings beyond this are unreliable (too short) and dropped.
     pub reliable_range_m: f64,
+    /// While mapping, readings from `reliable_range_m` up to
+    /// `match_range_m` can still be matched (never mapped) at
+    /// `beyond_reliable_weight` against a nearer point's 1. The seed drops
+    /// 3.5-4.0 m (§6.2: its URG read short there, walls curved inward), so
+    /// the weight is 0 here. For a lidar accurate that far, 0.25 had
+    /// every simulated survey within 0.3 m; with readings 3 % short at
+    /// 4.095 m it made them worse (ARCHITECTURE.md, "Heading drift in the
+    /// plant").
+    pub match_range_m: f64,
+    pub beyond_reliable_weight: f64,
     pub range_noise_fraction: f64,
     pub scan_rate_hz: f64,
     pub mount_forward_m: f64,
@@ -272,6 +282,8 @@ impl Default for LidarProfile {
             min_range_m: 0.02,
             max_range_m: 4.095,
             reliable_range_m: 3.5,
+            match_range_m: 4.0,
+            beyond_reliable_weight: 0.0,
             range_noise_fraction: 0.01,
             scan_rate_hz: 10.0,
             mount_forward_m: 0.15,
@@ -356,6 +368,7 @@ impl RobotProfile {
             ("max_wheel_speed_kmh", self.max_wheel_speed_kmh),
             ("footprint_radius_m", self.footprint_radius_m),
             ("lidar.max_range_m", self.lidar.max_range_m),
+            ("lidar.match_range_m", self.lidar.match_range_m),
             ("lidar.scan_rate_hz", self.lidar.scan_rate_hz),
             ("camera.frame_rate_hz", self.camera.frame_rate_hz),
             ("ble.range_m", self.ble.range_m),
@@ -368,6 +381,13 @@ impl RobotProfile {
                     format!("`{field}` must be a positive number, not {v}"),
                 ));
             }
+        }
+        let w = self.lidar.beyond_reliable_weight;
+        if !(w.is_finite() && (0.0..=1.0).contains(&w)) {
+            return Err(Diagnostic::file_error(
+                path,
+                format!("`lidar.beyond_reliable_weight` must be between 0 and 1, not {w}"),
+            ));
         }
         self.modules.resolve(path)?;
         let hsv = &self.camera.sensor_hsv;

@@ -218,6 +218,8 @@ fn map_room_options() -> MapperOptions {
         max_width_m: 20.0,
         max_height_m: 20.0,
         clear_no_return_m: profile.lidar.reliable_range_m,
+        match_range_m: profile.lidar.match_range_m,
+        beyond_reliable_weight: profile.lidar.beyond_reliable_weight,
     })
 }
 

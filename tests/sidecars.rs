@@ -108,6 +108,16 @@ fn bad_sidecars_are_positioned_errors() {
             "at most `canny_high`",
         ),
         ("robot", "camera: { pitch_deg: 75 }\n", "`camera.pitch_deg`"),
+        (
+            "robot",
+            "lidar: { beyond_reliable_weight: 1.5 }\n",
+            "`lidar.beyond_reliable_weight` must be between 0 and 1",
+        ),
+        (
+            "robot",
+            "lidar: { match_range_m: -1 }\n",
+            "`lidar.match_range_m` must be a positive number",
+        ),
     ];
     for (i, (kind, text, want)) in cases.iter().enumerate() {
         let p = write(&format!("sidecar-{i}"), text);

@@ -616,6 +616,8 @@ impl<'a> Action<Ctx<'a>> for MapRoom {
             max_width_m: self.max_width_m,
             max_height_m: self.max_height_m,
             clear_no_return_m: ctx.settings.profile.lidar.reliable_range_m,
+            match_range_m: ctx.settings.profile.lidar.match_range_m,
+            beyond_reliable_weight: ctx.settings.profile.lidar.beyond_reliable_weight,
         }));
         self.map = None;
         self.excluded.clear();

@@ -64,8 +64,12 @@ const EXPLORE_RECAST_EVERY_SCANS: usize = 150;
 /// --seed 1`; ray casting in all, the saved map and scan-by-scan included).
 const EXPLORE_CHUNK_SCANS: usize = 50;
 const EXPLORE_CHUNK_TOLERANCE_M: f64 = 0.0125;
-/// Readings used for matching and mapping while exploring, metres.
-/// The seed drops readings past the reliable 3.5 m.
+/// Readings mapped while exploring, metres: the seed drops readings past
+/// the reliable 3.5 m. Those from here up to the profile's `match_range_m`
+/// can still be matched, weighed down ([`MapperStart::beyond_reliable_weight`],
+/// 0 for the seed's URG): in the seed room's open middle a wall 3.5–4 m off
+/// is all that pins the heading, which otherwise follows the wheels' slip
+/// by 2–3° a metre.
 const EXPLORE_MAX_RANGE_M: f64 = 3.5;
 
 /// What a mapper is started with.
@@ -78,6 +82,10 @@ pub struct MapperStart {
     /// A beam with no return clears free space out to this far (the lidar's
     /// reliable range).
     pub clear_no_return_m: f64,
+    /// Readings from `clear_no_return_m` up to this are matched, not
+    /// mapped, at `beyond_reliable_weight` (the profile's lidar).
+    pub match_range_m: f64,
+    pub beyond_reliable_weight: f64,
 }
 
 /// What a finished mapper hands over.
@@ -158,6 +166,12 @@ pub fn explore_options(start: &MapperStart) -> MapperOptions {
         preprocess: PreprocessOptions {
             clear_no_return_m: start.clear_no_return_m,
             max_range_m: EXPLORE_MAX_RANGE_M,
+            match_max_range_m: if start.beyond_reliable_weight > 0.0 {
+                start.match_range_m
+            } else {
+                0.0
+            },
+            far_weight: start.beyond_reliable_weight,
             ..PreprocessOptions::default()
         },
         // The saved map without the clamped model's thick walls: with the

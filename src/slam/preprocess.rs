@@ -3,7 +3,9 @@
 //!
 //! Steps, in order:
 //! 1. drop error codes (below `min_range_m`), no-returns and readings past
-//!    `max_range_m` (the seed drops URG readings past 3.5 m: too short there);
+//!    `max_range_m` (the seed drops URG readings past 3.5 m: too short there)
+//!    or, up to `match_max_range_m`, keep those for matching only, weighed
+//!    down;
 //! 2. the lidar mount transform (the seed's lidar is 0.15 m ahead of the centre);
 //! 3. split the sweep into runs of neighbouring points (a jump breaks a run);
 //! 4. split-and-merge line extraction on each run (split at the farthest point
@@ -80,6 +82,12 @@ pub struct PreprocessOptions {
     /// value means varies). Only every second such beam is kept: at 3.5 m
     /// the URG's 0.36° steps are 2.2 cm apart, under half a 5 cm cell.
     pub clear_no_return_m: f64,
+    /// Readings from `max_range_m` up to this are matched but not mapped,
+    /// their points weighed `far_weight`: past the URG's reliable range a
+    /// wall still pins the heading where nothing nearer does. At or below
+    /// `max_range_m`: off.
+    pub match_max_range_m: f64,
+    pub far_weight: f64,
 }
 
 impl Default for PreprocessOptions {
@@ -103,6 +111,8 @@ impl Default for PreprocessOptions {
             min_spacing_m: 0.05,
             min_line_points: 20,
             clear_no_return_m: 0.0,
+            match_max_range_m: 0.0,
+            far_weight: 1.0,
         }
     }
 }
@@ -150,16 +160,27 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
                     free.push(to_robot(a, opts.clear_no_return_m));
                 }
             }
+            if r.is_finite() && r >= opts.max_range_m && r < opts.match_max_range_m {
+                pts.push((i, to_robot(a, r), r));
+            }
             continue;
         }
         pts.push((i, to_robot(a, r), r));
     }
     let sensor = [opts.mount.x_m, opts.mount.y_m];
+    let near = |p: &&(usize, [f64; 2], f64)| p.2 < opts.max_range_m;
     let mut out = Preprocessed {
-        all: pts.iter().map(|p| p.1).collect(),
-        all_ranges_m: pts.iter().map(|p| p.2).collect(),
+        all: pts.iter().filter(near).map(|p| p.1).collect(),
+        all_ranges_m: pts.iter().filter(near).map(|p| p.2).collect(),
         free,
         ..Preprocessed::default()
+    };
+    let weight = |k: usize| {
+        if pts[k].2 < opts.max_range_m {
+            1.0
+        } else {
+            opts.far_weight
+        }
     };
 
     // Step 3: runs of neighbouring points.
@@ -181,7 +202,7 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
     }
 
     // Step 4: split-and-merge on each run.
-    let xy: Vec<[f64; 2]> = out.all.clone();
+    let xy: Vec<[f64; 2]> = pts.iter().map(|p| p.1).collect();
     let tol = |k: usize| opts.split_m + opts.split_ratio * pts[k].2;
     let mut segments: Vec<(usize, usize)> = Vec::new(); // [first, last] inclusive
     for &(lo, hi) in &runs {
@@ -233,7 +254,7 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
                 y_m: p[1],
                 nx: n[0],
                 ny: n[1],
-                weight: if corner { opts.corner_weight } else { 1.0 },
+                weight: weight(k) * if corner { opts.corner_weight } else { 1.0 },
             });
         }
     }
@@ -263,7 +284,7 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
                 y_m: xy[k][1],
                 nx: n[0],
                 ny: n[1],
-                weight: 1.0,
+                weight: weight(k),
             });
         }
     }
@@ -400,6 +421,46 @@ mod tests {
             assert!(f.nx.abs() > 0.99 || f.ny.abs() > 0.99, "{f:?}");
             assert!(f.nx * -f.x_m + f.ny * -f.y_m > 0.0);
         }
+    }
+
+    #[test]
+    fn far_readings_are_matched_weighed_down_but_not_mapped() {
+        // The box scan scaled: its walls 2.7-4.6 m off.
+        let mut scan = box_scan();
+        for r in &mut scan.ranges_m {
+            *r *= 1.8;
+        }
+        let opts = PreprocessOptions {
+            mount: Pose2::default(),
+            ..PreprocessOptions::default()
+        };
+        let dropped = preprocess(&scan, &opts);
+        let far = preprocess(
+            &scan,
+            &PreprocessOptions {
+                match_max_range_m: 4.0,
+                far_weight: 0.25,
+                ..opts
+            },
+        );
+        assert_eq!(far.all, dropped.all, "mapped points are unchanged");
+        assert!(dropped.all.iter().all(|p| p[0].hypot(p[1]) < 3.5));
+        let weights = |p: &Preprocessed, far: bool| {
+            p.features
+                .iter()
+                .filter(|f| (f.x_m.hypot(f.y_m) >= 3.5) == far)
+                .map(|f| f.weight)
+                .collect::<Vec<_>>()
+        };
+        assert!(weights(&dropped, true).is_empty());
+        let far_weights = weights(&far, true);
+        assert!(far_weights.len() > 10, "{} far features", far_weights.len());
+        assert!(
+            far_weights.iter().all(|&w| w == 0.25 || w == 0.5),
+            "{far_weights:?}"
+        );
+        assert!(far.features.iter().all(|f| f.x_m.hypot(f.y_m) < 4.0));
+        assert!(weights(&far, false).iter().all(|&w| w >= 1.0));
     }
 
     #[test]
