@@ -166,11 +166,7 @@ pub fn explore_options(start: &MapperStart) -> MapperOptions {
         preprocess: PreprocessOptions {
             clear_no_return_m: start.clear_no_return_m,
             max_range_m: EXPLORE_MAX_RANGE_M,
-            match_max_range_m: if start.beyond_reliable_weight > 0.0 {
-                start.match_range_m
-            } else {
-                0.0
-            },
+            match_max_range_m: start.match_range_m,
             far_weight: start.beyond_reliable_weight,
             ..PreprocessOptions::default()
         },

@@ -166,8 +166,8 @@ impl Sim {
         &self,
         layout: &crate::map::OccupancyGrid,
     ) -> crate::map::OccupancyGrid {
-        let now_s = self.start_time_s + self.steps as f64 * self.step_s;
-        self.scene.scan_plane(layout, self.lidar.height_m(), now_s)
+        self.scene
+            .scan_plane(layout, self.lidar.height_m(), self.now_s())
     }
 
     /// A still frame from `pose` as camera frame `index` would look, with

@@ -85,7 +85,7 @@ pub struct PreprocessOptions {
     /// Readings from `max_range_m` up to this are matched but not mapped,
     /// their points weighed `far_weight`: past the URG's reliable range a
     /// wall still pins the heading where nothing nearer does. At or below
-    /// `max_range_m`: off.
+    /// `max_range_m`, or with `far_weight` 0: off.
     pub match_max_range_m: f64,
     pub far_weight: f64,
 }
@@ -160,7 +160,11 @@ pub fn preprocess(scan: &LaserScan, opts: &PreprocessOptions) -> Preprocessed {
                     free.push(to_robot(a, opts.clear_no_return_m));
                 }
             }
-            if r.is_finite() && r >= opts.max_range_m && r < opts.match_max_range_m {
+            if opts.far_weight > 0.0
+                && r.is_finite()
+                && r >= opts.max_range_m
+                && r < opts.match_max_range_m
+            {
                 pts.push((i, to_robot(a, r), r));
             }
             continue;
