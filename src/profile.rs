@@ -183,6 +183,60 @@ pub struct CameraProfile {
     /// The real camera's depth stream, registered into the colour pixels
     /// (`rover exec --depth v4l2:…`; the simulator renders depth aligned).
     pub depth: DepthStreamProfile,
+    /// The depth image as a second range sensor for tracking.
+    pub wall_tracking: WallTrackingProfile,
+}
+
+/// Tracking with the depth image ([`crate::vision::depth_walls`]): the
+/// frames the run loop takes anyway (`obstacle_rate_hz` while driving, and
+/// a looking step's) give one wall point a column, fitted to the map with
+/// the lidar's scans. The D435 reaches 10 m; the URG 4.095 m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WallTrackingProfile {
+    pub enabled: bool,
+    /// Heights (m above the floor) whose pixels count: round the lidar's
+    /// 12.5 cm scan plane, where the map's walls were drawn. Rover's
+    /// choice: from 10 cm, above where the depth noise puts the far
+    /// floor, to 60 cm.
+    pub band_m: [f64; 2],
+    pub column_step_px: u32,
+    /// A column needs this many agreeing pixels for a point.
+    pub min_pixels: u32,
+    /// The depth noise the fit assumes, σ_z / z = this × z², at most
+    /// `noise_max_fraction` (the seed: 0.4 % at 0.5 m, 5 % at 2 m; the
+    /// simulator renders the same fit).
+    pub noise_fraction_per_m2: f64,
+    pub noise_max_fraction: f64,
+}
+
+impl Default for WallTrackingProfile {
+    fn default() -> Self {
+        WallTrackingProfile {
+            enabled: true,
+            band_m: [0.10, 0.60],
+            column_step_px: 4,
+            min_pixels: 3,
+            noise_fraction_per_m2: 0.0125,
+            noise_max_fraction: 0.25,
+        }
+    }
+}
+
+impl WallTrackingProfile {
+    /// The fit's σ of one pixel's depth at `z_m`.
+    pub fn sigma_m(&self, z_m: f64) -> f64 {
+        z_m * (self.noise_fraction_per_m2 * z_m * z_m).min(self.noise_max_fraction)
+    }
+
+    pub fn band(&self) -> crate::vision::depth_walls::WallBand {
+        crate::vision::depth_walls::WallBand {
+            low_m: self.band_m[0],
+            high_m: self.band_m[1],
+            column_step: self.column_step_px as usize,
+            min_pixels: self.min_pixels as usize,
+        }
+    }
 }
 
 /// A D435's depth stream as the V4L2 path reads it (src/hw/v4l2.rs).
@@ -318,6 +372,7 @@ impl Default for CameraProfile {
             obstacle_min_height_m: 0.025,
             free_floor: Default::default(),
             depth: Default::default(),
+            wall_tracking: Default::default(),
         }
     }
 }
@@ -452,6 +507,21 @@ impl RobotProfile {
             return Err(Diagnostic::file_error(
                 path,
                 "`camera.depth` needs a size of at least 1×1 px, a field of view between 0 and 180°, a positive `unit_m` and a finite `colour_from_depth_m`",
+            ));
+        }
+        let t = &c.wall_tracking;
+        if !(t.band_m.iter().all(|h| h.is_finite()) && t.band_m[0] < t.band_m[1])
+            || t.column_step_px == 0
+            || t.min_pixels == 0
+            || !(t.noise_fraction_per_m2.is_finite() && t.noise_fraction_per_m2 > 0.0)
+            || !(t.noise_max_fraction.is_finite() && t.noise_max_fraction > 0.0)
+        {
+            return Err(Diagnostic::file_error(
+                path,
+                format!(
+                    "`camera.wall_tracking` needs `band_m` [low, high] with low < high, a `column_step_px` and `min_pixels` of at least 1, and positive noise fractions, not {:?}",
+                    t
+                ),
             ));
         }
         if let Err(e) = c.free_floor.check() {

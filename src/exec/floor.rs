@@ -8,8 +8,10 @@
 //! before the bumper finds them.
 
 use super::context::ExecContext;
+use crate::localize::range_fit::RangeRay;
 use crate::plan::FloorRay;
 use crate::robot::CameraFrame;
+use crate::vision::depth_walls::wall_points;
 use crate::vision::floor::{FloorSettings, floor_view};
 use crate::vision::geometry::CameraGeometry;
 use serde::Serialize;
@@ -30,6 +32,9 @@ pub struct FloorCameraStats {
     /// At the end of the run: the centres of the cells only the camera
     /// holds as obstacles (what stands below the lidar's scan plane).
     pub obstacle_cells_m: Vec<[f64; 2]>,
+    /// Frames whose depth the localizer fitted to the map.
+    #[serde(default)]
+    pub wall_fits: u64,
 }
 
 pub struct FloorCamera {
@@ -148,6 +153,53 @@ pub fn process_frame(ctx: &mut ExecContext, frame: &CameraFrame) {
         ctx.record.run.trace(&serde_json::json!({
             "t": now, "event": "camera_obstacle", "cells_m": cells, "pose": pose,
         }));
+    }
+}
+
+/// Neighbouring columns share the stereo matcher's window and the map's
+/// cells: each wall point counts as this share of an independent range.
+const WALL_POINT_INFORMATION_SHARE: f64 = 0.25;
+
+/// The run loop's part: a frame's depth as wall ranges for the localizer
+/// (off while `map room` maps: SLAM holds the pose then).
+pub fn track_walls(ctx: &mut ExecContext, frame: &CameraFrame) {
+    let settings = &ctx.settings.profile.camera.wall_tracking;
+    if !settings.enabled || ctx.nav.mapping || frame.depth_m.is_empty() {
+        return;
+    }
+    let geometry = &ctx.nav.floor.geometry;
+    let walls = wall_points(
+        geometry,
+        frame.width,
+        frame.height,
+        &frame.depth_m,
+        &settings.band(),
+        // Within 3 σ of the median: the same surface.
+        |z| 3.0 * settings.sigma_m(z),
+    );
+    let lens = (geometry.forward_m, 0.0);
+    let rays: Vec<RangeRay> = walls
+        .iter()
+        .map(|w| {
+            let (f, l) = (w.forward_m - lens.0, w.left_m);
+            let bearing_rad = l.atan2(f);
+            // The median of `pixels` Z-depths; a range is Z / cos(bearing).
+            let sigma_z = settings.sigma_m(w.z_m)
+                / (w.pixels as f64 * WALL_POINT_INFORMATION_SHARE)
+                    .max(1.0)
+                    .sqrt();
+            RangeRay {
+                origin: lens,
+                bearing_rad,
+                range_m: f.hypot(l),
+                sigma_m: sigma_z / bearing_rad.cos().max(0.1),
+            }
+        })
+        .collect();
+    let then = ctx.nav.pose_at(frame.stamp_s);
+    if let Some(p) = ctx.nav.modules.localizer.track_ranges(then, &rays) {
+        ctx.nav.correct_since(then, p);
+        ctx.nav.floor.stats.wall_fits += 1;
     }
 }
 

@@ -335,6 +335,7 @@ pub fn run(
             if floor {
                 super::floor::process_frame(&mut ctx, &frame);
             }
+            super::floor::track_walls(&mut ctx, &frame);
         }
         if std::mem::take(&mut ctx.nav.bundle_changed) {
             let nav = &mut ctx.nav;

@@ -22,6 +22,7 @@ pub mod kld;
 pub mod motion_model;
 pub mod odometry;
 pub mod particle_filter;
+pub mod range_fit;
 pub mod scan_match;
 pub mod template_locator;
 pub mod template_match;

@@ -19,6 +19,7 @@
 //!   anywhere on the map.
 
 use super::LocalizerKind;
+use crate::localize::range_fit::{RangeRay, RayCaster, fit_ranges_with_prior};
 use crate::localize::{
     GlobalLocalization, LikelihoodField, LocalizeParams, LocalizeStep, ScanMatcher, WeightedPoint,
 };
@@ -77,6 +78,8 @@ pub trait Localizer {
     /// Between `localize`s: the pose this scan puts the robot at, starting
     /// from the odometry pose; `None` keeps the odometry.
     fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2>;
+    /// The same with ranges along known bearings (a depth frame's walls).
+    fn track_ranges(&mut self, odom: Pose2, rays: &[RangeRay]) -> Option<Pose2>;
     /// The map changed (`map room` built one).
     fn set_map(&mut self, grid: &OccupancyGrid);
 }
@@ -112,6 +115,7 @@ struct Tracker {
     field: LikelihoodField,
     matcher: ScanMatcher,
     lidar: LidarProfile,
+    caster: RayCaster,
     resolution_m: f64,
     /// The last tracked pose and its covariance; `None` before the first scan.
     state: Option<(Pose2, Matrix3<f64>)>,
@@ -135,6 +139,12 @@ const BEYOND_RELIABLE_SIGMA_FACTOR: f64 = 2.0;
 /// A scan's residuals are not independent (the map's cells, the beam
 /// pattern): each point counts as this fraction of an independent one.
 const POINT_INFORMATION_SHARE: f64 = 0.02;
+/// Ranges (a depth frame's walls) count while within this many σ of the
+/// map's; the map is cast this far.
+const RANGE_GATE_SIGMAS: f64 = 3.0;
+const RANGE_LIMIT_M: f64 = 12.0;
+/// A range fit needs this many rays on mapped walls.
+const RANGE_MIN_RAYS: usize = 20;
 
 impl Tracker {
     fn new(grid: &OccupancyGrid, lidar: &LidarProfile) -> Tracker {
@@ -142,6 +152,7 @@ impl Tracker {
             field: LikelihoodField::new(grid, FIELD_REACH_M),
             matcher: ScanMatcher::default(),
             lidar: lidar.clone(),
+            caster: RayCaster::new(grid),
             resolution_m: grid.resolution_m,
             state: None,
         }
@@ -152,29 +163,55 @@ impl Tracker {
         self.state = Some((fix.pose, Matrix3::from(fix.covariance)));
     }
 
+    /// The same tracker on another map.
+    fn on(&self, grid: &OccupancyGrid) -> Tracker {
+        Tracker::new(grid, &self.lidar)
+    }
+
     fn track(&mut self, odom: Pose2, scan: &LaserScan) -> Option<Pose2> {
-        let covariance = match self.state {
+        let points = weighted_scan_points(scan, &self.lidar, self.resolution_m);
+        self.fit(odom, &points)
+    }
+
+    /// Ranges along known bearings, cast through the map.
+    fn track_ranges(&mut self, odom: Pose2, rays: &[RangeRay]) -> Option<Pose2> {
+        let covariance = self.predicted(odom);
+        let Some(information) = covariance.try_inverse() else {
+            self.state = Some((odom, covariance));
+            return None;
+        };
+        let fit = fit_ranges_with_prior(
+            &self.caster,
+            odom,
+            &information,
+            rays,
+            RANGE_GATE_SIGMAS,
+            RANGE_LIMIT_M,
+            RANGE_MIN_RAYS,
+        );
+        self.settle(odom, covariance, fit)
+    }
+
+    /// The covariance at `odom`: the last estimate's, grown by the motion since.
+    fn predicted(&self, odom: Pose2) -> Matrix3<f64> {
+        match self.state {
             None => Matrix3::from_diagonal(&Vector3::new(
                 START_SIGMA_M.powi(2),
                 START_SIGMA_M.powi(2),
                 START_SIGMA_RAD.powi(2),
             )),
             Some((last, covariance)) => propagate(last, odom, covariance),
-        };
-        let points = weighted_scan_points(scan, &self.lidar, self.resolution_m);
-        let Some(information) = covariance.try_inverse() else {
-            self.state = Some((odom, covariance));
-            return None;
-        };
-        // Where the estimate may be metres off after open floor, its walls
-        // lie that far from the scan's: widen the outlier gate with the
-        // position's σ (3σ), up to where the distance field ends.
-        let sigma_m = covariance[(0, 0)].max(covariance[(1, 1)]).sqrt();
-        let gate_m = (self.matcher.inlier_distance_m + 3.0 * sigma_m).min(0.9 * FIELD_REACH_M);
-        match self
-            .matcher
-            .fit_with_prior(&self.field, odom, &information, &points, gate_m)
-        {
+        }
+    }
+
+    /// Keep a fit's pose and covariance, or the odometry's without one.
+    fn settle(
+        &mut self,
+        odom: Pose2,
+        covariance: Matrix3<f64>,
+        fit: Option<crate::localize::PriorFit>,
+    ) -> Option<Pose2> {
+        match fit {
             Some(fit) => {
                 let posterior = fit.information.try_inverse().unwrap_or(covariance);
                 self.state = Some((fit.pose, symmetric(posterior)));
@@ -185,6 +222,23 @@ impl Tracker {
                 None
             }
         }
+    }
+
+    fn fit(&mut self, odom: Pose2, points: &[WeightedPoint]) -> Option<Pose2> {
+        let covariance = self.predicted(odom);
+        let Some(information) = covariance.try_inverse() else {
+            self.state = Some((odom, covariance));
+            return None;
+        };
+        // Where the estimate may be metres off after open floor, its walls
+        // lie that far from the scan's: widen the outlier gate with the
+        // position's σ (3σ), up to where the distance field ends.
+        let sigma_m = covariance[(0, 0)].max(covariance[(1, 1)]).sqrt();
+        let gate_m = (self.matcher.inlier_distance_m + 3.0 * sigma_m).min(0.9 * FIELD_REACH_M);
+        let fit = self
+            .matcher
+            .fit_with_prior(&self.field, odom, &information, points, gate_m);
+        self.settle(odom, covariance, fit)
     }
 }
 
@@ -309,8 +363,12 @@ impl Localizer for ParticleFilterLocalizer {
         self.tracker.track(odom, scan)
     }
 
+    fn track_ranges(&mut self, odom: Pose2, rays: &[RangeRay]) -> Option<Pose2> {
+        self.tracker.track_ranges(odom, rays)
+    }
+
     fn set_map(&mut self, grid: &OccupancyGrid) {
-        self.tracker = Tracker::new(grid, &self.tracker.lidar);
+        self.tracker = self.tracker.on(grid);
         self.global = None;
     }
 }
@@ -454,8 +512,12 @@ impl Localizer for ScanMatchLocalizer {
         self.tracker.track(odom, scan)
     }
 
+    fn track_ranges(&mut self, odom: Pose2, rays: &[RangeRay]) -> Option<Pose2> {
+        self.tracker.track_ranges(odom, rays)
+    }
+
     fn set_map(&mut self, grid: &OccupancyGrid) {
-        self.tracker = Tracker::new(grid, &self.tracker.lidar);
+        self.tracker = self.tracker.on(grid);
         self.search = None;
     }
 }

@@ -10,6 +10,7 @@
 
 pub mod classifier;
 pub mod crop;
+pub mod depth_walls;
 pub mod floor;
 pub mod free_floor;
 pub mod fusion;
