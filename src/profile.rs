@@ -187,14 +187,17 @@ pub struct CameraProfile {
     pub wall_tracking: WallTrackingProfile,
 }
 
-/// Tracking with the depth image ([`crate::vision::depth_walls`]): the
-/// frames the run loop takes anyway (`obstacle_rate_hz` while driving, and
-/// a looking step's) give one wall point a column, fitted to the map with
-/// the lidar's scans. The D435 reaches 10 m; the URG 4.095 m.
+/// Tracking with the depth image ([`crate::vision::depth_walls`]): while
+/// the robot drives, a frame at `rate_hz` (and every frame taken for the
+/// floor or a looking step) gives one wall point a column, cast through
+/// the map beside the lidar's scans. The D435 reaches 10 m; the URG 4.095 m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WallTrackingProfile {
     pub enabled: bool,
+    /// Rover's choice: on the test course 5 Hz kept every one of seeds
+    /// 1-20 within 5 cm, the floor's 2 Hz 16 of them.
+    pub rate_hz: f64,
     /// Heights (m above the floor) whose pixels count: round the lidar's
     /// 12.5 cm scan plane, where the map's walls were drawn. Rover's
     /// choice: from 10 cm, above where the depth noise puts the far
@@ -214,6 +217,7 @@ impl Default for WallTrackingProfile {
     fn default() -> Self {
         WallTrackingProfile {
             enabled: true,
+            rate_hz: 5.0,
             band_m: [0.10, 0.60],
             column_step_px: 4,
             min_pixels: 3,
@@ -464,6 +468,7 @@ impl RobotProfile {
         for (name, rate) in [
             ("detect_rate_hz", self.camera.detect_rate_hz),
             ("obstacle_rate_hz", self.camera.obstacle_rate_hz),
+            ("wall_tracking.rate_hz", self.camera.wall_tracking.rate_hz),
         ] {
             if !(rate.is_finite() && rate > 0.0 && rate <= self.camera.frame_rate_hz) {
                 return Err(Diagnostic::file_error(

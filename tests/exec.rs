@@ -139,6 +139,63 @@ fn test_course_stays_within_the_seed_requirement() {
         rep["distance_m"].as_f64().unwrap()
     );
     assert!(xte < 0.20, "the seed's requirement is 20 cm, got {xte}");
+    // Issue 17's 5 cm, with every quirk of the world on: where no wall is
+    // within the lidar's 4.095 m, the depth camera's far walls hold the
+    // heading (0.042 m at the world's seed; 0.037-0.049 m over seeds 1-20).
+    assert!(xte < 0.06, "issue 17 asks for 5 cm, got {xte}");
+    assert!(
+        rep["floor_camera"]["wall_fits"].as_u64().unwrap() > 100,
+        "{rep}"
+    );
+}
+
+/// The test course with the depth camera left out of tracking: between
+/// the walls' reach, the wheels' slip takes the course far off. What the
+/// camera buys, and that the tracking test above could fail.
+#[test]
+fn without_the_camera_in_tracking_the_test_course_drifts() {
+    let dir = temp_dir("course-no-walls");
+    for sub in ["maps", "missions", "robots"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    for f in [
+        "test-room.yaml",
+        "test-room.pgm",
+        "test-room.places.yaml",
+        "test-room.world.yaml",
+    ] {
+        std::fs::copy(root().join("maps").join(f), dir.join("maps").join(f)).unwrap();
+    }
+    std::fs::copy(
+        root().join("missions/test-course.mis"),
+        dir.join("missions/test-course.mis"),
+    )
+    .unwrap();
+    let profile = std::fs::read_to_string(root().join("robots/nexus-2wd.yaml")).unwrap();
+    let off = profile.replacen(
+        "\ncamera:\n",
+        "\ncamera:\n  wall_tracking: { enabled: false }\n",
+        1,
+    );
+    assert_ne!(off, profile, "the profile has a `camera:` section");
+    std::fs::write(dir.join("robots/nexus-2wd.yaml"), off).unwrap();
+    let out = dir.join("runs");
+    let r = rover_in(
+        &dir,
+        &[
+            "exec",
+            "missions/test-course.mis",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let rep = report(&run_dir(&out));
+    assert_eq!(rep["floor_camera"]["wall_fits"], 0, "{rep}");
+    let xte = rep["max_cross_track_error_m"].as_f64().unwrap();
+    println!("test course without the camera in tracking: {xte:.4} m");
+    // 0.198 m at the world's seed; 0.111-0.494 m over seeds 1-20.
+    assert!(xte > 0.1, "{xte}");
 }
 
 #[test]

@@ -42,6 +42,8 @@ pub struct FloorCamera {
     settings: FloorSettings,
     period_s: f64,
     next_frame_s: f64,
+    wall_period_s: f64,
+    next_wall_frame_s: f64,
     /// Set by `map room` while it runs: the camera marks its map instead.
     pub mapping: Option<MappingView>,
     pub stats: FloorCameraStats,
@@ -65,6 +67,8 @@ impl FloorCamera {
             settings: FloorSettings::from_profile(profile),
             period_s: 1.0 / profile.camera.obstacle_rate_hz,
             next_frame_s: 0.0,
+            wall_period_s: 1.0 / profile.camera.wall_tracking.rate_hz,
+            next_wall_frame_s: 0.0,
             mapping: None,
             stats: FloorCameraStats::default(),
         }
@@ -85,7 +89,7 @@ impl FloorCamera {
         turn_rad_s: f64,
         frame_taken: bool,
     ) -> bool {
-        let driving = speed_mps.abs() > MIN_SPEED_MPS && turn_rad_s.abs() < MAX_TURN_RAD_S;
+        let driving = driving(speed_mps, turn_rad_s);
         let early_s = if frame_taken {
             self.period_s / 2.0
         } else {
@@ -95,6 +99,30 @@ impl FloorCamera {
             return false;
         }
         self.next_frame_s = now_s + self.period_s;
+        true
+    }
+}
+
+/// Driving, not standing or turning fast (see [`FloorCamera::frame_due`]).
+fn driving(speed_mps: f64, turn_rad_s: f64) -> bool {
+    speed_mps.abs() > MIN_SPEED_MPS && turn_rad_s.abs() < MAX_TURN_RAD_S
+}
+
+impl FloorCamera {
+    /// Whether the run loop takes a frame for tracking now: while driving
+    /// (as for the floor: a frame smeared by a turn on the spot puts walls
+    /// off), at `camera.wall_tracking.rate_hz`, when tracking is on.
+    pub fn wall_frame_due(
+        &mut self,
+        now_s: f64,
+        speed_mps: f64,
+        turn_rad_s: f64,
+        tracking: bool,
+    ) -> bool {
+        if !tracking || !driving(speed_mps, turn_rad_s) || now_s + 1e-9 < self.next_wall_frame_s {
+            return false;
+        }
+        self.next_wall_frame_s = now_s + self.wall_period_s;
         true
     }
 }

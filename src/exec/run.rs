@@ -321,11 +321,16 @@ pub fn run(
         let looking = ctx.nav.sensors.frame_due(now);
         let (l, r) = ctx.link.commanded_mps;
         let turn_rad_s = (r - l) / profile.wheel_base_m;
+        let tracking = profile.camera.wall_tracking.enabled && !ctx.nav.mapping;
+        let walls = ctx
+            .nav
+            .floor
+            .wall_frame_due(now, (l + r) / 2.0, turn_rad_s, tracking);
         let floor = ctx
             .nav
             .floor
-            .frame_due(now, (l + r) / 2.0, turn_rad_s, looking);
-        if (looking || floor)
+            .frame_due(now, (l + r) / 2.0, turn_rad_s, looking || walls);
+        if (looking || floor || walls)
             && let Some(frame) = ctx.link.robot.take_frame()
         {
             ctx.record.mcap.frame(&frame);
