@@ -196,8 +196,12 @@ pub struct CameraProfile {
 pub struct WallTrackingProfile {
     pub enabled: bool,
     /// Rover's choice: on the test course 5 Hz kept every one of seeds
-    /// 1-20 within 5 cm, the floor's 2 Hz 16 of them.
+    /// 1-20 within 5 cm, the floor's 2 Hz frames alone 16 of them.
     pub rate_hz: f64,
+    /// Frames at `rate_hz` only while the newest scan has returns from
+    /// fewer than this share of the lidar's beams (the floor's frames
+    /// count always). Rover's choice.
+    pub below_lidar_share: f64,
     /// Heights (m above the floor) whose pixels count: round the lidar's
     /// 12.5 cm scan plane, where the map's walls were drawn. Rover's
     /// choice: from 10 cm, above where the depth noise puts the far
@@ -218,6 +222,7 @@ impl Default for WallTrackingProfile {
         WallTrackingProfile {
             enabled: true,
             rate_hz: 5.0,
+            below_lidar_share: 0.5,
             band_m: [0.10, 0.60],
             column_step_px: 4,
             min_pixels: 3,
@@ -515,7 +520,9 @@ impl RobotProfile {
             ));
         }
         let t = &c.wall_tracking;
-        if !(t.band_m.iter().all(|h| h.is_finite()) && t.band_m[0] < t.band_m[1])
+        let band_ok = t.band_m.iter().all(|h| h.is_finite()) && t.band_m[0] < t.band_m[1];
+        if !band_ok
+            || !(0.0..=1.0).contains(&t.below_lidar_share)
             || t.column_step_px == 0
             || t.min_pixels == 0
             || !(t.noise_fraction_per_m2.is_finite() && t.noise_fraction_per_m2 > 0.0)
@@ -524,7 +531,7 @@ impl RobotProfile {
             return Err(Diagnostic::file_error(
                 path,
                 format!(
-                    "`camera.wall_tracking` needs `band_m` [low, high] with low < high, a `column_step_px` and `min_pixels` of at least 1, and positive noise fractions, not {:?}",
+                    "`camera.wall_tracking` needs `band_m` [low, high] with low < high, a `below_lidar_share` between 0 and 1, a `column_step_px` and `min_pixels` of at least 1, and positive noise fractions, not {:?}",
                     t
                 ),
             ));

@@ -118,6 +118,21 @@ fn bad_sidecars_are_positioned_errors() {
             "lidar: { match_range_m: -1 }\n",
             "`lidar.match_range_m` must be a positive number",
         ),
+        (
+            "robot",
+            "camera: { wall_tracking: { band_m: [0.6, 0.1] } }\n",
+            "`camera.wall_tracking` needs `band_m` [low, high] with low < high",
+        ),
+        (
+            "robot",
+            "camera: { wall_tracking: { below_lidar_share: 2 } }\n",
+            "`below_lidar_share` between 0 and 1",
+        ),
+        (
+            "robot",
+            "camera: { wall_tracking: { rate_hz: 0 } }\n",
+            "`camera.wall_tracking.rate_hz` must be above 0",
+        ),
     ];
     for (i, (kind, text, want)) in cases.iter().enumerate() {
         let p = write(&format!("sidecar-{i}"), text);

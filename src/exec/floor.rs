@@ -44,6 +44,8 @@ pub struct FloorCamera {
     next_frame_s: f64,
     wall_period_s: f64,
     next_wall_frame_s: f64,
+    /// The newest scan had few returns: frames for tracking are due.
+    pub lidar_sees_little: bool,
     /// Set by `map room` while it runs: the camera marks its map instead.
     pub mapping: Option<MappingView>,
     pub stats: FloorCameraStats,
@@ -69,6 +71,7 @@ impl FloorCamera {
             next_frame_s: 0.0,
             wall_period_s: 1.0 / profile.camera.wall_tracking.rate_hz,
             next_wall_frame_s: 0.0,
+            lidar_sees_little: true,
             mapping: None,
             stats: FloorCameraStats::default(),
         }
@@ -101,6 +104,24 @@ impl FloorCamera {
         self.next_frame_s = now_s + self.period_s;
         true
     }
+}
+
+/// Whether `scan` has fewer returns within the lidar's range than the
+/// profile's `camera.wall_tracking.below_lidar_share` of its beams.
+pub fn sees_little(
+    scan: &crate::robot::LaserScan,
+    lidar: &crate::profile::LidarProfile,
+    walls: &crate::profile::WallTrackingProfile,
+) -> bool {
+    let returns = scan
+        .ranges_m
+        .iter()
+        .filter(|&&r| {
+            let r = f64::from(r);
+            r.is_finite() && r >= lidar.min_range_m && r <= lidar.max_range_m
+        })
+        .count();
+    (returns as f64) < walls.below_lidar_share * scan.ranges_m.len() as f64
 }
 
 /// Driving, not standing or turning fast (see [`FloorCamera::frame_due`]).
@@ -250,5 +271,29 @@ mod tests {
         assert!(cam.frame_due(0.8, -0.3, 0.0, false));
         // A fast turn while driving: none.
         assert!(!cam.frame_due(2.0, 0.3, 1.5, false));
+    }
+
+    #[test]
+    fn tracking_frames_come_at_their_rate_while_driving_where_the_lidar_sees_little() {
+        let profile = crate::profile::RobotProfile::default();
+        let mut cam = FloorCamera::new(&profile);
+        // 5 Hz while driving; none on the spot, none when tracking is off.
+        assert!(cam.wall_frame_due(0.0, 0.5, 0.0, true));
+        assert!(!cam.wall_frame_due(0.1, 0.5, 0.0, true));
+        assert!(cam.wall_frame_due(0.2, 0.5, 0.0, true));
+        assert!(!cam.wall_frame_due(0.5, 0.0, 0.8, true));
+        assert!(!cam.wall_frame_due(0.6, 0.5, 0.0, false));
+        // A scan with returns on 40 % of its beams sees little; 60 %, enough.
+        let scan = |share: f64| crate::robot::LaserScan {
+            stamp_s: 0.0,
+            angle_min_rad: -2.0,
+            angle_step_rad: 0.006,
+            ranges_m: (0..682)
+                .map(|i| if (i as f64) < share * 682.0 { 2.0 } else { 0.0 })
+                .collect(),
+        };
+        let walls = &profile.camera.wall_tracking;
+        assert!(sees_little(&scan(0.4), &profile.lidar, walls));
+        assert!(!sees_little(&scan(0.6), &profile.lidar, walls));
     }
 }

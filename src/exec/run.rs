@@ -321,7 +321,9 @@ pub fn run(
         let looking = ctx.nav.sensors.frame_due(now);
         let (l, r) = ctx.link.commanded_mps;
         let turn_rad_s = (r - l) / profile.wheel_base_m;
-        let tracking = profile.camera.wall_tracking.enabled && !ctx.nav.mapping;
+        let tracking = profile.camera.wall_tracking.enabled
+            && !ctx.nav.mapping
+            && ctx.nav.floor.lidar_sees_little;
         let walls = ctx
             .nav
             .floor
@@ -351,6 +353,8 @@ pub fn run(
         let scan = ctx.link.robot.take_scan();
         if let Some(s) = &scan {
             ctx.record.mcap.scan(s);
+            ctx.nav.floor.lidar_sees_little =
+                super::floor::sees_little(s, &profile.lidar, &profile.camera.wall_tracking);
         }
         if ctx.nav.mapping {
             if scan.is_some() {

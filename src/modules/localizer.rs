@@ -8,8 +8,10 @@
 //!   iterated-EKF update, Bell & Cathey 1993), starting from the fix's
 //!   covariance. Returns out to the lidar's full 4.095 m count, those past
 //!   the reliable 3.5 m with twice the noise, so the pose holds in open
-//!   floor where only far walls are in view; with no wall in view at all
-//!   it is dead reckoning, and the covariance says so.
+//!   floor where only far walls are in view; the depth camera's walls,
+//!   to 10 m, are ranges cast through the map in the same update
+//!   ([`crate::localize::range_fit`]); with no wall in view of either it
+//!   is dead reckoning, and the covariance says so.
 //! - `scan-match`: tracking only, the same tracker. `localize near PLACE`
 //!   stands still, searches poses round the place (±0.5 m, every 15° of
 //!   heading: `near` names where the robot is, not which way it faces; in
