@@ -13,6 +13,18 @@ fn exec(mission: &str, name: &str) -> (Run, serde_json::Value, PathBuf) {
     (r, rep, dir)
 }
 
+/// A scratch workspace with these files of `maps/` and `missions/`.
+fn workspace(name: &str, maps: &[&str], missions: &[&str]) -> PathBuf {
+    let dir = temp_dir(name);
+    for (sub, files) in [("maps", maps), ("missions", missions)] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        for f in files {
+            std::fs::copy(root().join(sub).join(f), dir.join(sub).join(f)).unwrap();
+        }
+    }
+    dir
+}
+
 #[test]
 fn route_mission_runs_to_success() {
     let (r, rep, dir) = exec("missions/route.mis", "route");
@@ -154,23 +166,17 @@ fn test_course_stays_within_the_seed_requirement() {
 /// camera buys, and that the tracking test above could fail.
 #[test]
 fn without_the_camera_in_tracking_the_test_course_drifts() {
-    let dir = temp_dir("course-no-walls");
-    for sub in ["maps", "missions", "robots"] {
-        std::fs::create_dir_all(dir.join(sub)).unwrap();
-    }
-    for f in [
-        "test-room.yaml",
-        "test-room.pgm",
-        "test-room.places.yaml",
-        "test-room.world.yaml",
-    ] {
-        std::fs::copy(root().join("maps").join(f), dir.join("maps").join(f)).unwrap();
-    }
-    std::fs::copy(
-        root().join("missions/test-course.mis"),
-        dir.join("missions/test-course.mis"),
-    )
-    .unwrap();
+    let dir = workspace(
+        "course-no-walls",
+        &[
+            "test-room.yaml",
+            "test-room.pgm",
+            "test-room.places.yaml",
+            "test-room.world.yaml",
+        ],
+        &["test-course.mis"],
+    );
+    std::fs::create_dir_all(dir.join("robots")).unwrap();
     let profile = std::fs::read_to_string(root().join("robots/nexus-2wd.yaml")).unwrap();
     let off = profile.replacen(
         "\ncamera:\n",
@@ -482,17 +488,11 @@ fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
 fn map_room_sees_the_cable_tray_with_the_camera_and_does_not_bump_it() {
     // The plant's survey, seed 2: without the floor camera in `map room`
     // the robot ran into the 8 cm tray (below the lidar) twice.
-    let dir = temp_dir("survey-tray");
-    std::fs::create_dir_all(dir.join("missions")).unwrap();
-    std::fs::create_dir_all(dir.join("maps")).unwrap();
-    for f in ["plant.yaml", "plant.pgm", "plant.world.yaml"] {
-        std::fs::copy(root().join("maps").join(f), dir.join("maps").join(f)).unwrap();
-    }
-    std::fs::copy(
-        root().join("missions/survey.mis"),
-        dir.join("missions/survey.mis"),
-    )
-    .unwrap();
+    let dir = workspace(
+        "survey-tray",
+        &["plant.yaml", "plant.pgm", "plant.world.yaml"],
+        &["survey.mis"],
+    );
     let out = dir.join("runs");
     let r = rover_in(
         &dir,

@@ -8,7 +8,7 @@
 //! with the map's range along the same bearing, whose change with the
 //! pose is exact: across a far wall a small turn moves the range a lot.
 
-use super::scan_match::PriorFit;
+use super::scan_match::{PriorFit, converged, prior_step};
 use crate::map::OccupancyGrid;
 use crate::robot::Pose2;
 use nalgebra::{Matrix3, Vector3};
@@ -168,14 +168,10 @@ pub fn fit_ranges_with_prior(
         if n < min_rays {
             return None;
         }
-        let mut off = p - prior;
-        off.z = super::odometry::wrap_angle(off.z);
-        let h = h + prior_information;
-        let g = g + prior_information * off;
+        let (step, h) = prior_step(p, prior, h, g, prior_information)?;
         last = (n, h);
-        let step = h.lu().solve(&(-g))?;
         p += step;
-        if step.xy().norm() < 1e-5 && step.z.abs() < 1e-5 {
+        if converged(&step) {
             break;
         }
     }

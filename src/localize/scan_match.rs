@@ -227,6 +227,28 @@ pub struct PriorFit {
     pub inliers: usize,
 }
 
+/// One Gauss-Newton step of a MAP fit: the data's normal equations (`h`,
+/// `g` at `p`) plus the prior's pull back to `prior`; the step and the
+/// total information. `None` where they are singular.
+pub(super) fn prior_step(
+    p: Vector3<f64>,
+    prior: Vector3<f64>,
+    h: Matrix3<f64>,
+    g: Vector3<f64>,
+    prior_information: &Matrix3<f64>,
+) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+    let mut off = p - prior;
+    off.z = super::odometry::wrap_angle(off.z);
+    let h = h + prior_information;
+    let g = g + prior_information * off;
+    Some((h.lu().solve(&(-g))?, h))
+}
+
+/// A step too small to go on for.
+pub(super) fn converged(step: &Vector3<f64>) -> bool {
+    step.xy().norm() < 1e-5 && step.z.abs() < 1e-5
+}
+
 impl ScanMatcher {
     /// The maximum a-posteriori pose: weighted point residuals on the field
     /// plus the prior `(guess, prior_information)`, by Gauss-Newton (the
@@ -269,14 +291,10 @@ impl ScanMatcher {
             if n < self.min_inliers {
                 return None;
             }
-            let mut off = p - prior;
-            off.z = super::odometry::wrap_angle(off.z);
-            let h = h + prior_information;
-            let g = g + prior_information * off;
+            let (step, h) = prior_step(p, prior, h, g, prior_information)?;
             last = (n, h);
-            let step = h.lu().solve(&(-g))?;
             p += step;
-            if step.xy().norm() < 1e-5 && step.z.abs() < 1e-5 {
+            if converged(&step) {
                 break;
             }
         }
