@@ -62,7 +62,7 @@ pub fn wall_points(
         let (f, l, _) = to_robot.at(u, geometry.cy_px, z);
         geometry.to_pixel(level, f, l, up_m).map(|(_, v, _)| v)
     };
-    let horizon = row_of(geometry.cx_px, 1e3, geometry.height_m).unwrap_or(geometry.cy_px);
+    let horizon = geometry.horizon_row();
     let clamp_row = |v: f64| (v.floor().max(0.0) as usize).min(height - 1);
     let mut column: Vec<(f64, usize)> = Vec::with_capacity(height);
     let mut out = Vec::new();
