@@ -124,8 +124,10 @@ impl Default for LoopClosureOptions {
             cooldown_keyframes: 3,
             every_keyframes: 1,
             max_search_points: 100,
-            // On MIT-CSAIL every closure that passed ICP's test scored
-            // >= 0.35 here, and 306 of 865 attempts scored < 0.3.
+            // On MIT-CSAIL, before its odometry went into the match, every
+            // closure that passed ICP's test scored >= 0.35 here, and 306
+            // of 865 attempts scored < 0.3 (the logs now use 0.5, see
+            // `long_range`).
             min_search_score: 0.3,
             min_cluster_size: 3,
             cluster_keyframes: 20,
@@ -162,6 +164,13 @@ impl LoopClosureOptions {
             // 3.5 cm left MIT-CSAIL's central loop open).
             min_cluster_size: 2,
             drift_sigma_m_per_m: 0.03,
+            // With the logs' odometry in the match, every closure that
+            // passed ICP's test scored >= 0.62 here on MIT-CSAIL and >=
+            // 0.59 in the Intel lab, while 4 in 5 of those that failed on
+            // too few inliers scored under 0.5: the pre-check drops them
+            // before ICP (and the search, starting from a higher floor,
+            // prunes sooner), with the same closures accepted.
+            min_search_score: 0.5,
             // The shift test stays on (the default 13.82). It had rejected
             // right closures in the Intel lab (0.1141 m to 0.1228 m) while
             // the logs' odometry stayed out of the match; with it in, both
