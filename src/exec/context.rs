@@ -429,6 +429,22 @@ impl ExecContext<'_> {
             .follower(path, self.settings.follower_params())
     }
 
+    /// [`Self::follower`] that never starts with a turn on the spot
+    /// (`FollowerParams::turn_in_place_above_deg`), for `map room`'s
+    /// frontier paths: with it, seeds 1-16 of the plant mapped worse (saved
+    /// map's max pose error 0.317-0.333 m in 3 runs where every run had
+    /// been within 0.3 m; why was not traced).
+    pub fn follower_without_turn_in_place(
+        &self,
+        path: Vec<(f64, f64)>,
+    ) -> Result<Box<dyn Follower>, String> {
+        let params = crate::control::follower::FollowerParams {
+            turn_in_place_above_deg: 180.0,
+            ..self.settings.follower_params()
+        };
+        self.nav.modules.follower(path, params)
+    }
+
     /// Whether the rest of a path runs into an obstacle seen since the last check.
     pub fn path_blocked(&mut self, points: &[(f64, f64)]) -> bool {
         self.nav

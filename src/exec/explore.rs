@@ -334,7 +334,7 @@ impl MapRoom {
             return Status::Running;
         }
         let now = ctx.now_s();
-        match ctx.follower(points) {
+        match ctx.follower_without_turn_in_place(points) {
             Ok(follower) => {
                 let d = ((goal_m.0 - pose.x_m).powi(2) + (goal_m.1 - pose.y_m).powi(2)).sqrt();
                 self.state = State::Following {
