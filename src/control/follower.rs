@@ -82,10 +82,10 @@ pub struct FollowerParams {
     pub corner_angle_deg: f64,
     /// A path starts with a turn on the spot until the robot faces within
     /// this of the path's heading; after that (and at the path's corners)
-    /// its speed falls with the cosine of the heading error. Not in the seed; the idea of Nav2's rotation shim (whose
-    /// default is 45°), at the start only: within a path, stopping to turn
-    /// at each sharp corner cut it (the ideal unicycle's course 0.028 →
-    /// 0.040 m). With the cosine alone the robot drove on while it turned,
+    /// its speed falls with the cosine of the heading error. Not in the
+    /// seed; the idea of Nav2's rotation shim controller, at the start
+    /// only: within a path, stopping to turn at each sharp corner cut it
+    /// (the ideal unicycle's course 0.028 → 0.040 m). With the cosine alone the robot drove on while it turned,
     /// 4 cm past a 90° corner of the test course between two `goto`s (seed
     /// 35, 0.054 m cross-track); with the shim at 20° the held-out seeds
     /// 41-80 stay within 0.048 m (35 of 40 within 0.05 m before).
@@ -376,8 +376,8 @@ impl PathFollower {
         let u = -self.gain_for(dt_s) * error;
         //    Facing away from the path, turn before driving: on the spot
         //    at the start (`turn_in_place_above_deg`), else v falls with
-        //    the cosine of the heading error (rover's, for the course's sharp turns; a
-        //    forward-only robot otherwise swings wide).
+        //    the cosine of the heading error (rover's, for the course's
+        //    sharp turns; a forward-only robot otherwise swings wide).
         if error[2].abs() <= self.params.turn_in_place_above_deg.to_radians() {
             self.aligned = true;
         }
