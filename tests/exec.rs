@@ -472,6 +472,27 @@ fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
         room["loop_closures"]
     );
     assert!(agree > 0.75 && iou > 0.85, "{a}");
+    // Every closure try is accounted for: accepted, refused by the scan
+    // matcher (by reason), or verified and kept out by the agreement tests.
+    let count = |k: &str| room[k].as_u64().unwrap_or_else(|| panic!("{k}: {room}"));
+    let refused: u64 = room["closures_refused"]
+        .as_object()
+        .expect("refusals by reason")
+        .values()
+        .map(|n| n.as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        count("closures_tried"),
+        count("loop_closures") + refused + count("closures_kept_out"),
+        "{room}"
+    );
+    assert!(
+        rep["log"].as_array().unwrap().iter().any(|l| l
+            .as_str()
+            .unwrap()
+            .contains(&format!("({} tried", count("closures_tried")))),
+        "{rep}"
+    );
     // Every scan's final pose, scored against the truth it was taken at.
     let map_err_m = room["map_pose_error_m"]
         .as_f64()

@@ -64,6 +64,16 @@ pub struct MappedRoom {
     pub scans: usize,
     pub keyframes: usize,
     pub loop_closures: usize,
+    /// Closure candidates tried, why the scan matcher refused the ones it
+    /// did (`low_score`, `few_inliers`, ...), and how many it verified
+    /// that the agreement tests kept out: a bent map with no closures says
+    /// here whether the places came round again and failed to match.
+    #[serde(default)]
+    pub closures_tried: usize,
+    #[serde(default)]
+    pub closures_refused: std::collections::BTreeMap<String, usize>,
+    #[serde(default)]
+    pub closures_kept_out: usize,
     pub goals_reached: usize,
     pub exploration_s: f64,
     /// How far the robot drove while exploring (wheel odometry), metres.
@@ -542,6 +552,13 @@ impl MapRoom {
             scans: built.scans,
             keyframes: built.keyframes,
             loop_closures: built.loop_closures,
+            closures_tried: built.closures_tried,
+            closures_refused: built
+                .closures_refused
+                .iter()
+                .map(|(why, n)| (why.as_str().to_string(), *n))
+                .collect(),
+            closures_kept_out: built.closures_kept_out,
             goals_reached: self.goals_reached,
             exploration_s: t - self.started_s,
             distance_m: self.distance_m,
@@ -561,13 +578,14 @@ impl MapRoom {
             )
         });
         ctx.record.logs.push(format!(
-            "[{t:.1} s] map room: {:.1} m x {:.1} m mapped from {} scans in {:.0} s over {:.1} m, {} loop closures{}{scored}",
+            "[{t:.1} s] map room: {:.1} m x {:.1} m mapped from {} scans in {:.0} s over {:.1} m, {} loop closures ({}){}{scored}",
             room.width_m,
             room.height_m,
             room.scans,
             room.exploration_s,
             room.distance_m,
             room.loop_closures,
+            closure_tries(&room),
             room.saved_to
                 .as_ref()
                 .map_or(String::new(), |p| format!(", saved to {p}")),
@@ -592,6 +610,21 @@ impl MapRoom {
 }
 
 /// Cells within [`BUMP_MARK_RADIUS_M`] of each contact become occupied.
+/// "124 tried: 76 low score, 34 few inliers; 1 verified, kept out".
+fn closure_tries(room: &MappedRoom) -> String {
+    let mut refused: Vec<(&String, &usize)> = room.closures_refused.iter().collect();
+    refused.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+    let mut out = format!("{} tried", room.closures_tried);
+    for (i, (why, n)) in refused.iter().enumerate() {
+        out += if i == 0 { ": " } else { ", " };
+        out += &format!("{n} {}", why.replace('_', " "));
+    }
+    if room.closures_kept_out > 0 {
+        out += &format!("; {} verified, kept out", room.closures_kept_out);
+    }
+    out
+}
+
 fn mark_bumps(grid: &mut OccupancyGrid, bumps_m: &[(f64, f64)]) {
     for &(x, y) in bumps_m {
         for (cx, cy) in grid.cells_in_disc(x, y, BUMP_MARK_RADIUS_M) {

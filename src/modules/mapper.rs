@@ -10,6 +10,7 @@ use super::MapperKind;
 use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
 use crate::slam::icp::IcpOptions;
+use crate::slam::loop_closure::Rejection;
 use crate::slam::mapper::{CastChunks, Mapper as IcpGraphMapper, MapperOptions, MatchPrior};
 use crate::slam::occupancy::{LogOddsGrid, OccupancyOptions};
 use crate::slam::preprocess::PreprocessOptions;
@@ -96,6 +97,13 @@ pub struct BuiltMap {
     pub scans: usize,
     pub keyframes: usize,
     pub loop_closures: usize,
+    /// Loop-closure candidates the scan matcher tried against old submaps;
+    /// those it refused, by reason; and those it verified that the
+    /// agreement tests kept out of the graph. Every try is one of the three
+    /// or an accepted closure.
+    pub closures_tried: usize,
+    pub closures_refused: Vec<(Rejection, usize)>,
+    pub closures_kept_out: usize,
     /// Every scan's pose after the last optimisation, in the order added.
     pub trajectory: Vec<Pose2>,
 }
@@ -228,6 +236,9 @@ impl Mapper for IcpGraph {
             scans: self.mapper.stats.scans,
             keyframes: self.mapper.keyframes(),
             loop_closures: self.mapper.stats.closures.len(),
+            closures_tried: self.mapper.stats.closures_tried,
+            closures_refused: self.mapper.stats.rejections.clone(),
+            closures_kept_out: self.mapper.stats.rejected_by_consistency(),
             trajectory: self.mapper.trajectory(),
         }
     }

@@ -329,6 +329,20 @@ pub enum Rejection {
     Degenerate,
 }
 
+impl Rejection {
+    /// The reason as the JSON reports name it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Rejection::TooFewPoints => "too_few_points",
+            Rejection::LowScore => "low_score",
+            Rejection::IcpFailed => "icp_failed",
+            Rejection::FewInliers => "few_inliers",
+            Rejection::LargeResidual => "large_residual",
+            Rejection::Degenerate => "degenerate",
+        }
+    }
+}
+
 /// A verified loop closure.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Verified {
