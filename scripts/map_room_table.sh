@@ -25,8 +25,8 @@ fi
 cd "$work"
 seeds=("$@")
 [ ${#seeds[@]} -gt 0 ] || seeds=(1 2 3 4 5)
-printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s %9s\n' \
-  seed world finished "map s" "dist m" bumps "pose err" "map err" "agree %" "seen %" "x real" "closures"
+printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s %9s %12s\n' \
+  seed world finished "map s" "dist m" bumps "pose err" "map err" "agree %" "seen %" "x real" "closures" "closure err"
 for world in $worlds; do
   name=$(basename "$world" .world.yaml)
   for seed in "${seeds[@]}"; do
@@ -44,8 +44,10 @@ for world in $worlds; do
     seen=$(sed -nE 's/.*\(([0-9.]+) % of those a lidar can see\).*/\1/p' <<<"$out" | head -1)
     # Accepted / tried; the tries are absent before 2026-12-18.
     closures=$(sed -nE 's/.* ([0-9]+) loop closures \(([0-9]+) tried.*/\1\/\2/p' <<<"$out" | head -1)
-    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s %9s\n' "$seed" "$name" \
+    # The worst closure in force against the truth, m/deg; absent before 2026-12-18.
+    cerr=$(sed -nE 's/.*its closures at most ([0-9.]+) m and ([0-9.]+)° off.*/\1\/\2/p' <<<"$out" | head -1)
+    printf '%-6s %-10s %-9s %8s %8s %6s %9s %8s %8s %7s %7s %9s %12s\n' "$seed" "$name" \
       "${verdict:-?}" "${maps:--}" "${dist:--}" "${bumps:--}" "${perr:--}" "${merr:--}" \
-      "${agree:--}" "${seen:--}" "${xrt:--}" "${closures:--}"
+      "${agree:--}" "${seen:--}" "${xrt:--}" "${closures:--}" "${cerr:--}"
   done
 done

@@ -493,6 +493,17 @@ fn map_room_explores_saves_the_map_and_scores_it_against_the_truth() {
             .contains(&format!("({} tried", count("closures_tried")))),
         "{rep}"
     );
+    // The closures in force, against the truth between the scans they join.
+    if count("loop_closures") > count("closures_switched_off") {
+        let (m, deg) = (
+            room["closure_error_max_m"].as_f64().expect("scored"),
+            room["closure_error_max_deg"].as_f64().expect("scored"),
+        );
+        println!("closures: at most {m:.3} m and {deg:.2} deg off the truth");
+        assert!(m < 0.15 && deg < 3.0, "{room}");
+    } else {
+        assert!(room["closure_error_max_m"].is_null(), "{room}");
+    }
     // Every scan's final pose, scored against the truth it was taken at.
     let map_err_m = room["map_pose_error_m"]
         .as_f64()
@@ -532,6 +543,21 @@ fn map_room_sees_the_cable_tray_with_the_camera_and_does_not_bump_it() {
     let run = run_dir(&out);
     let rep = report(&run);
     assert_eq!(rep["collisions"], 0, "{rep}");
+    // Its closures, scored against the truth: 75 in force, the worst
+    // 0.19 m and 1.2° off when this was written (2026-12-18).
+    let room = &rep["mapped"][0];
+    let (m, deg) = (
+        room["closure_error_max_m"]
+            .as_f64()
+            .expect("closures scored"),
+        room["closure_error_max_deg"]
+            .as_f64()
+            .expect("closures scored"),
+    );
+    assert!(
+        m < 0.3 && deg < 3.0,
+        "closures {m} m, {deg} deg off: {room}"
+    );
     // While mapping, the camera marked cells on the tray: the map room's
     // frame starts at the world's start pose (facing +x there).
     let world = rover::world::World::load(&dir.join("maps/plant.world.yaml")).unwrap();

@@ -74,6 +74,16 @@ pub struct MappedRoom {
     pub closures_refused: std::collections::BTreeMap<String, usize>,
     #[serde(default)]
     pub closures_kept_out: usize,
+    /// Closures in the graph that the back end switched off.
+    #[serde(default)]
+    pub closures_switched_off: usize,
+    /// The closures in force against the simulator's truth: the largest
+    /// error of a measured relative pose, in position (m) and heading (°),
+    /// each over all of them. Absent on hardware or with no closure.
+    #[serde(default)]
+    pub closure_error_max_m: Option<f64>,
+    #[serde(default)]
+    pub closure_error_max_deg: Option<f64>,
     pub goals_reached: usize,
     pub exploration_s: f64,
     /// How far the robot drove while exploring (wheel odometry), metres.
@@ -511,6 +521,24 @@ impl MapRoom {
                     .try_fold(0.0f64, |worst, d| d.map(|d| worst.max(d)))
             })
             .flatten();
+        let closure_errors: Vec<(f64, f64)> = built
+            .closures
+            .iter()
+            .filter(|c| c.3)
+            .filter_map(|&(old, new, measured, _)| {
+                let (t_old, t_new) = (
+                    self.scan_truth.get(old)?.as_ref()?,
+                    self.scan_truth.get(new)?.as_ref()?,
+                );
+                let d = relative(relative(*t_old, *t_new), measured);
+                Some((
+                    d.x_m.hypot(d.y_m),
+                    wrap_angle(d.theta_rad).abs().to_degrees(),
+                ))
+            })
+            .collect();
+        let worst = |f: fn(&(f64, f64)) -> f64| closure_errors.iter().map(f).reduce(f64::max);
+        let (closure_error_max_m, closure_error_max_deg) = (worst(|e| e.0), worst(|e| e.1));
         let grid = built.grid;
         ctx.nav.set_pose(built.pose);
         ctx.nav.mapping = false;
@@ -559,6 +587,9 @@ impl MapRoom {
                 .map(|(why, n)| (why.as_str().to_string(), *n))
                 .collect(),
             closures_kept_out: built.closures_kept_out,
+            closures_switched_off: built.closures.iter().filter(|c| !c.3).count(),
+            closure_error_max_m,
+            closure_error_max_deg,
             goals_reached: self.goals_reached,
             exploration_s: t - self.started_s,
             distance_m: self.distance_m,
@@ -568,6 +599,12 @@ impl MapRoom {
         let poses = map_pose_error_m.map_or(String::new(), |e| {
             format!("the map's poses at most {e:.3} m off, ")
         });
+        let poses = match (closure_error_max_m, closure_error_max_deg) {
+            (Some(m), Some(deg)) => {
+                format!("{poses}its closures at most {m:.3} m and {deg:.1}° off, ")
+            }
+            _ => poses,
+        };
         let scored = agreement.map_or(String::new(), |a| {
             format!(
                 "; against the truth: {poses}{:.1} % of cells agree ({:.1} % of those a lidar can see), free-space IoU {:.3}, {:.1} % of walls found",
@@ -621,6 +658,9 @@ fn closure_tries(room: &MappedRoom) -> String {
     }
     if room.closures_kept_out > 0 {
         out += &format!("; {} verified, kept out", room.closures_kept_out);
+    }
+    if room.closures_switched_off > 0 {
+        out += &format!("; {} switched off", room.closures_switched_off);
     }
     out
 }

@@ -11,7 +11,9 @@ use crate::map::OccupancyGrid;
 use crate::robot::{LaserScan, Pose2};
 use crate::slam::icp::IcpOptions;
 use crate::slam::loop_closure::Rejection;
-use crate::slam::mapper::{CastChunks, Mapper as IcpGraphMapper, MapperOptions, MatchPrior};
+use crate::slam::mapper::{
+    CastChunks, Mapper as IcpGraphMapper, MapperOptions, MatchPrior, SWITCHED_OFF_WEIGHT,
+};
 use crate::slam::occupancy::{LogOddsGrid, OccupancyOptions};
 use crate::slam::preprocess::PreprocessOptions;
 
@@ -104,6 +106,10 @@ pub struct BuiltMap {
     pub closures_tried: usize,
     pub closures_refused: Vec<(Rejection, usize)>,
     pub closures_kept_out: usize,
+    /// The closures in the graph, between scans (indices in the order
+    /// added): (old scan, new scan, the new one's pose in the old one's
+    /// frame, whether the back end kept it in force).
+    pub closures: Vec<(usize, usize, Pose2, bool)>,
     /// Every scan's pose after the last optimisation, in the order added.
     pub trajectory: Vec<Pose2>,
 }
@@ -239,6 +245,21 @@ impl Mapper for IcpGraph {
             closures_tried: self.mapper.stats.closures_tried,
             closures_refused: self.mapper.stats.rejections.clone(),
             closures_kept_out: self.mapper.stats.rejected_by_consistency(),
+            closures: {
+                let scan_of = self.mapper.keyframe_scans();
+                let st = &self.mapper.stats;
+                st.closures
+                    .iter()
+                    .map(|c| {
+                        (
+                            scan_of[c.old],
+                            scan_of[c.new],
+                            st.offered[c.offer].measurement,
+                            c.weight >= SWITCHED_OFF_WEIGHT,
+                        )
+                    })
+                    .collect()
+            },
             trajectory: self.mapper.trajectory(),
         }
     }

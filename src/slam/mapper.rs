@@ -1116,6 +1116,16 @@ impl Mapper {
         }
     }
 
+    /// For each keyframe, the index (in the order added) of the scan it was
+    /// made from: a closure between keyframes is one between these scans.
+    pub fn keyframe_scans(&self) -> Vec<usize> {
+        let mut first = vec![usize::MAX; self.keyframes.len()];
+        for (i, s) in self.scans.iter().enumerate().rev() {
+            first[s.keyframe] = i;
+        }
+        first
+    }
+
     /// Every scan's pose, in the order they were added.
     pub fn trajectory(&self) -> Vec<Pose2> {
         self.scans
