@@ -646,7 +646,6 @@ impl MapRoom {
     }
 }
 
-/// Cells within [`BUMP_MARK_RADIUS_M`] of each contact become occupied.
 /// "124 tried: 76 low score, 34 few inliers; 1 verified, kept out".
 fn closure_tries(room: &MappedRoom) -> String {
     let mut refused: Vec<(&String, &usize)> = room.closures_refused.iter().collect();
@@ -665,6 +664,7 @@ fn closure_tries(room: &MappedRoom) -> String {
     out
 }
 
+/// Cells within [`BUMP_MARK_RADIUS_M`] of each contact become occupied.
 fn mark_bumps(grid: &mut OccupancyGrid, bumps_m: &[(f64, f64)]) {
     for &(x, y) in bumps_m {
         for (cx, cy) in grid.cells_in_disc(x, y, BUMP_MARK_RADIUS_M) {
