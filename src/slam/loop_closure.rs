@@ -317,8 +317,7 @@ pub fn candidates(
 }
 
 /// Why a candidate was not accepted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Rejection {
     TooFewPoints,
     /// The correlative search's best score is under `min_search_score`.
@@ -330,7 +329,7 @@ pub enum Rejection {
 }
 
 impl Rejection {
-    /// The reason as the JSON reports name it.
+    /// The reason as `map room`'s report names it.
     pub fn as_str(self) -> &'static str {
         match self {
             Rejection::TooFewPoints => "too_few_points",
