@@ -524,13 +524,13 @@ impl MapRoom {
         let closure_errors: Vec<(f64, f64)> = built
             .closures
             .iter()
-            .filter(|c| c.3)
-            .filter_map(|&(old, new, measured, _)| {
+            .filter(|c| c.in_force)
+            .filter_map(|c| {
                 let (t_old, t_new) = (
-                    self.scan_truth.get(old)?.as_ref()?,
-                    self.scan_truth.get(new)?.as_ref()?,
+                    self.scan_truth.get(c.old_scan)?.as_ref()?,
+                    self.scan_truth.get(c.new_scan)?.as_ref()?,
                 );
-                let d = relative(relative(*t_old, *t_new), measured);
+                let d = relative(relative(*t_old, *t_new), c.measurement);
                 Some((
                     d.x_m.hypot(d.y_m),
                     wrap_angle(d.theta_rad).abs().to_degrees(),
@@ -587,7 +587,7 @@ impl MapRoom {
                 .map(|(why, n)| (why.as_str().to_string(), *n))
                 .collect(),
             closures_kept_out: built.closures_kept_out,
-            closures_switched_off: built.closures.iter().filter(|c| !c.3).count(),
+            closures_switched_off: built.closures.iter().filter(|c| !c.in_force).count(),
             closure_error_max_m,
             closure_error_max_deg,
             goals_reached: self.goals_reached,

@@ -91,6 +91,17 @@ pub struct MapperStart {
     pub beyond_reliable_weight: f64,
 }
 
+/// A loop closure in the graph, between scans (indices in the order added).
+#[derive(Debug, Clone, Copy)]
+pub struct ScanClosure {
+    pub old_scan: usize,
+    pub new_scan: usize,
+    /// The new scan's pose in the old one's frame.
+    pub measurement: Pose2,
+    /// The back end kept it (not switched off).
+    pub in_force: bool,
+}
+
 /// What a finished mapper hands over.
 #[derive(Debug, Clone)]
 pub struct BuiltMap {
@@ -106,10 +117,8 @@ pub struct BuiltMap {
     pub closures_tried: usize,
     pub closures_refused: Vec<(Rejection, usize)>,
     pub closures_kept_out: usize,
-    /// The closures in the graph, between scans (indices in the order
-    /// added): (old scan, new scan, the new one's pose in the old one's
-    /// frame, whether the back end kept it in force).
-    pub closures: Vec<(usize, usize, Pose2, bool)>,
+    /// The closures in the graph, between scans.
+    pub closures: Vec<ScanClosure>,
     /// Every scan's pose after the last optimisation, in the order added.
     pub trajectory: Vec<Pose2>,
 }
@@ -250,13 +259,11 @@ impl Mapper for IcpGraph {
                 let st = &self.mapper.stats;
                 st.closures
                     .iter()
-                    .map(|c| {
-                        (
-                            scan_of[c.old],
-                            scan_of[c.new],
-                            st.offered[c.offer].measurement,
-                            c.weight >= SWITCHED_OFF_WEIGHT,
-                        )
+                    .map(|c| ScanClosure {
+                        old_scan: scan_of[c.old],
+                        new_scan: scan_of[c.new],
+                        measurement: st.offered[c.offer].measurement,
+                        in_force: c.weight >= SWITCHED_OFF_WEIGHT,
                     })
                     .collect()
             },
